@@ -1,0 +1,20 @@
+# Paper simulation 2 (SCENARIOS.md): circle of radius 0.05 m, one clockwise turn,
+# centre 0.05 m in -x from the start, T = 10 s.
+robot:
+  urdf: ../../robots/space3dof.urdf
+  ee_frame: ee
+  task: xy
+  q_init: [0.0, 0.327, -0.754]
+path:
+  type: circle
+  radius: 0.05
+  center_offset: [-0.05, 0.0]
+  turns: 1
+  clockwise: true
+  duration: 10.0
+planner:
+  name: pmke
+  dt: 0.01
+  prediction_step: 1.0
+  horizon: 2
+  update_interval: 0.5

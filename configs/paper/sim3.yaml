@@ -1,0 +1,17 @@
+# Paper simulation 3 (SCENARIOS.md): 0.40 m line at 157.5 deg (LSV meets a singularity), T = 10 s.
+robot:
+  urdf: ../../robots/space3dof.urdf
+  ee_frame: ee
+  task: xy
+  q_init: [0.0, 0.327, -0.754]
+path:
+  type: line
+  direction: [-0.92388, 0.38268]
+  length: 0.40
+  duration: 10.0
+planner:
+  name: pmke
+  dt: 0.01
+  prediction_step: 1.0
+  horizon: 2
+  update_interval: 0.5

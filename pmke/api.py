@@ -1,0 +1,30 @@
+"""The Python API, mirroring the command line: load a config, plan, compare."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from . import metrics
+from .config import Config, load_config
+from .planners import make_planner
+from .result import Result
+
+
+def plan(config: Config | str | Path, planner: str | None = None) -> Result:
+    """Run one planner on a configuration.
+
+    Args:
+        config: a :class:`Config` or the path of a YAML run file.
+        planner: planner name (``lsv``, ``pmke``, ``global``); default: the config's.
+    """
+    if not isinstance(config, Config):
+        config = load_config(config)
+    name = planner or config.planner["name"]
+    solver = make_planner(name, config.planner)
+    start = time.perf_counter()
+    motion = solver.plan(config.robot, config.path, config.q_init)
+    wall = time.perf_counter() - start
+    s = metrics.series(config.robot, motion)
+    echo = dict(config.data, planner=dict(config.data["planner"], name=name))
+    return Result(name, config.robot.name, motion, metrics.summary(config.robot, motion, s), s, echo, wall)

@@ -1,0 +1,83 @@
+"""The ``pmke`` command. Each subcommand mirrors a function of the Python API.
+
+Errors a user can cause end as one line on stderr and exit status 2.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from .exceptions import PmkeError
+
+
+def _cmd_run(args: argparse.Namespace) -> None:
+    from .api import plan
+    from .config import load_config
+    from .report import run_summary
+
+    config = load_config(args.config)
+    if args.planner:
+        from .planners import check_name
+
+        check_name(args.planner)
+    result = plan(config, args.planner)
+    out = Path(args.out) if args.out else Path("runs") / config.name / result.planner
+    result.save(out)
+    print(run_summary(result))
+    print(f"wrote {out}/result.json and {out}/motion.npz")
+
+
+def _cmd_robots(args: argparse.Namespace) -> None:
+    from .registry import available
+    from .robot import load_robot
+
+    print(f"{'name':8} {'dof':>3}  ee frame")
+    for entry in available():
+        robot = load_robot(entry.name)
+        print(f"{entry.name:8} {robot.nv:>3}  {entry.ee_frame}")
+
+
+def _cmd_inspect(args: argparse.Namespace) -> None:
+    from .report import describe_robot
+    from .robot import load_robot
+
+    print(describe_robot(load_robot(args.robot, ee_frame=args.ee_frame, base=Path.cwd())))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="pmke", description="Energy-optimal redundancy resolution (PMKE).")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    r = sub.add_parser("run", help="run one planner on a YAML config")
+    r.add_argument("config")
+    r.add_argument("--planner", help="planner name (default: the config's)")
+    r.add_argument("--out", help="output folder (default: runs/CONFIG/PLANNER)")
+    r.set_defaults(func=_cmd_run)
+
+    sub.add_parser("robots", help="list the arms loadable by name").set_defaults(func=_cmd_robots)
+
+    i = sub.add_parser("inspect", help="joints, limits, frames and redundancy of a robot")
+    i.add_argument("robot", help="URDF path or example-robot-data name")
+    i.add_argument("--ee-frame", help="end-effector frame (default: the last frame)")
+    i.set_defaults(func=_cmd_inspect)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        args.func(args)
+    except PmkeError as exc:
+        print(f"pmke: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("pmke: interrupted", file=sys.stderr)
+        return 130
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,27 @@
+"""Named errors of pmke.
+
+Every error a user can cause (a bad file, a bad config, an unknown robot) is a
+:class:`PmkeError`; the command line prints its message as one line on stderr
+and exits with status 2. Numerical trouble during planning is *not* an error:
+it is reported in the result.
+"""
+
+
+class PmkeError(Exception):
+    """Base class of the errors a user can cause; the message names the culprit."""
+
+
+class ConfigError(PmkeError):
+    """A YAML run configuration is missing, malformed or invalid."""
+
+
+class RobotError(PmkeError):
+    """A robot cannot be loaded: bad URDF, unknown name, missing frame."""
+
+
+class PathError(PmkeError):
+    """A path specification is invalid (zero length, NaN, wrong dimension)."""
+
+
+class ResultError(PmkeError):
+    """A result folder is missing or incomplete."""

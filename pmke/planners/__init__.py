@@ -1,0 +1,44 @@
+"""The planners, by name: LSV, PMKE and the global optimum share one interface."""
+
+from __future__ import annotations
+
+from ..exceptions import ConfigError
+from ..schema import Field
+from .base import COMMON_FIELDS, Planner, Tracker, run_tracking
+from .lsv import LSV
+from .pmke import PMKE
+
+PLANNERS: dict[str, type] = {"lsv": LSV, "pmke": PMKE}
+
+
+def register(cls: type) -> type:
+    """Add a planner class (with ``name`` and ``FIELDS``) to the registry."""
+    PLANNERS[cls.name] = cls
+    return cls
+
+
+def planner_fields() -> dict[str, Field]:
+    """Every key the ``planner`` section accepts: the common ones and each planner's."""
+    fields = dict(COMMON_FIELDS)
+    for cls in PLANNERS.values():
+        fields.update(cls.FIELDS)
+    return fields
+
+
+def check_name(name: str) -> type:
+    if name not in PLANNERS:
+        import difflib
+
+        near = difflib.get_close_matches(name, PLANNERS, n=1)
+        hint = f" (did you mean '{near[0]}'?)" if near else ""
+        raise ConfigError(f"planner.name: unknown planner '{name}'{hint}; known: {', '.join(PLANNERS)}")
+    return PLANNERS[name]
+
+
+def make_planner(name: str, params: dict) -> Planner:
+    """An instance of the planner ``name`` configured from the ``planner`` section."""
+    cls = check_name(name)
+    return cls(**{k: v for k, v in params.items() if k != "name"})
+
+
+__all__ = ["PLANNERS", "Planner", "Tracker", "run_tracking", "make_planner", "planner_fields", "register"]

@@ -1,0 +1,92 @@
+"""The PMKE window problem, paper eq. (4), as a small NLP.
+
+Unknowns: the configurations q_1..q_h at t0 + k dT (q_0 is the arm's current
+configuration, fixed). Cost: the kinetic-energy integral over the window with
+the velocity constant between samples,
+
+    E = sum_k 1/2 dq_k^T M(qm_k) dq_k / dT,   dq_k = q_k - q_{k-1},
+
+with M evaluated at the midpoint qm_k = (q_{k-1} + q_k) / 2 (second-order
+accurate; the paper writes M_i(q_i)). J s. Constraints: the end effector on the
+reference at every sample, ``x_ref(t0 + k dT) - x(q_k) = 0``.
+Derivatives are analytic: dM/dq through Pinocchio's RNEA derivatives
+(:meth:`Robot.energy_gradient`), constraint Jacobians from the task Jacobian
+(with ``Jlog3`` for orientation rows).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from ..robot import Robot
+
+
+class WindowProblem:
+    """Eq. (4) on one prediction window.
+
+    Args:
+        robot: the arm.
+        q0: configuration at t0 (fixed).
+        targets: reference task vectors at t0 + k dT, k = 1..h, shape (h, m).
+        prediction_step: dT, s.
+    """
+
+    def __init__(self, robot: Robot, q0: np.ndarray, targets: np.ndarray, prediction_step: float) -> None:
+        self.robot, self.q0, self.targets, self.dT = robot, np.asarray(q0, float), np.atleast_2d(targets), prediction_step
+        self.h, self.n = len(self.targets), robot.nv
+        # Scale so the optimiser sees numbers of order |dq|^2 whatever the arm's inertia.
+        self.scale = prediction_step / max(float(np.trace(robot.mass_matrix(self.q0))), 1e-12)
+        self._ckey: bytes | None = None
+
+    def configurations(self, z: np.ndarray) -> np.ndarray:
+        """(h+1, n): q_0 followed by the unknowns."""
+        return np.vstack([self.q0, z.reshape(self.h, self.n)])
+
+    def energy(self, z: np.ndarray) -> float:
+        """Unscaled window energy, J s."""
+        return self.cost(z)[0] / self.scale
+
+    def cost(self, z: np.ndarray) -> tuple[float, np.ndarray]:
+        """Scaled energy and its gradient with respect to z."""
+        Q = self.configurations(z)
+        grad = np.zeros_like(Q)
+        total = 0.0
+        for k in range(1, self.h + 1):
+            dq = Q[k] - Q[k - 1]
+            qm = 0.5 * (Q[k] + Q[k - 1])
+            Mdq = self.robot.mass_matrix(qm) @ dq
+            total += 0.5 * dq @ Mdq
+            g = 0.5 * self.robot.energy_gradient(qm, dq)
+            grad[k] += Mdq + g
+            grad[k - 1] += -Mdq + g
+        s = self.scale / self.dT
+        return total * s, grad[1:].ravel() * s
+
+    def _kinematics(self, z: np.ndarray) -> None:
+        key = z.tobytes()
+        if key == self._ckey:
+            return
+        m = self.robot.m
+        c = np.empty(self.h * m)
+        jac = np.zeros((self.h * m, self.h * self.n))
+        for k, q in enumerate(z.reshape(self.h, self.n)):
+            placement, J = self.robot.kinematics(q)
+            e = self.robot.task_error(placement, self.targets[k])
+            c[k * m : (k + 1) * m] = e
+            block = -J
+            if self.robot.task == "pose":
+                block = block.copy()
+                block[3:] = -pin.Jlog3(pin.exp3(e[3:])) @ J[3:]
+            jac[k * m : (k + 1) * m, k * self.n : (k + 1) * self.n] = block
+        self._ckey, self._c, self._jac = key, c, jac
+
+    def constraints(self, z: np.ndarray) -> np.ndarray:
+        """Task errors at the h samples, stacked (h m,)."""
+        self._kinematics(z)
+        return self._c
+
+    def constraints_jacobian(self, z: np.ndarray) -> np.ndarray:
+        """d constraints / d z, (h m, h n)."""
+        self._kinematics(z)
+        return self._jac

@@ -1,0 +1,114 @@
+"""A planner's result: the motion, its metrics, and how it is written to disk.
+
+``DIR/result.json`` holds the scalar metrics and the echoed config;
+``DIR/motion.npz`` holds the arrays (``t``, ``q``, ``qd``, ``x``, ``x_ref``,
+plus ``sigma_min``, ``kinetic_energy``, ``energy_integral``, ``spectral_radius``).
+A folder is written whole or not at all: files go to a temporary sibling
+folder that is renamed into place at the end.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import tempfile
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from .exceptions import ResultError
+from .motion import Motion
+
+
+@dataclass
+class Result:
+    """What :func:`pmke.plan` returns."""
+
+    planner: str
+    robot: str
+    motion: Motion
+    metrics: dict[str, Any]
+    series: dict[str, np.ndarray]
+    config: dict[str, Any]
+    wall_time: float
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def __getattr__(self, key: str) -> Any:
+        metrics = self.__dict__.get("metrics", {})
+        if key in metrics:
+            return metrics[key]
+        raise AttributeError(key)
+
+    def to_json(self) -> dict[str, Any]:
+        m = self.motion
+        return {
+            "planner": self.planner,
+            "robot": self.robot,
+            **self.metrics,
+            "singular": bool(m.singular),
+            "singular_time": m.singular_time,
+            "wall_time": self.wall_time,
+            **m.info,
+            **self.extra,
+            "config": self.config,
+        }
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        m = self.motion
+        return {"t": m.t, "q": m.q, "qd": m.qd, "x": m.x, "x_ref": m.x_ref, "sigma_min": m.sigma_min, **self.series}
+
+    def save(self, out: str | Path) -> Path:
+        """Write ``result.json`` and ``motion.npz`` into ``out`` (created or replaced)."""
+        return write_folder(out, {"result.json": self.to_json()}, {"motion.npz": self.arrays()})
+
+
+def write_folder(out: str | Path, jsons: dict[str, Any], arrays: dict[str, dict] | None = None,
+                 texts: dict[str, str] | None = None) -> Path:
+    """Atomically (re)place folder ``out`` with the given JSON, npz and text files."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        for name, obj in jsons.items():
+            (tmp / name).write_text(json.dumps(obj, indent=2, default=_plain) + "\n")
+        for name, arrs in (arrays or {}).items():
+            np.savez_compressed(tmp / name, **arrs)
+        for name, text in (texts or {}).items():
+            (tmp / name).write_text(text)
+        if out.exists():
+            shutil.rmtree(out)
+        tmp.rename(out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    return out
+
+
+def _plain(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, (np.floating, np.integer, np.bool_)):
+        return obj.item()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(type(obj).__name__)
+
+
+def load_result(folder: str | Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """Read back a result folder: (result.json as dict, motion arrays)."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise ResultError(f"{folder}: no such result folder")
+    meta, npz = folder / "result.json", folder / "motion.npz"
+    for f in (meta, npz):
+        if not f.is_file():
+            raise ResultError(f"{folder}: no {f.name} in this folder (is it a pmke result?)")
+    try:
+        data = json.loads(meta.read_text())
+        with np.load(npz) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (ValueError, OSError) as exc:
+        raise ResultError(f"{folder}: unreadable result: {exc}") from None
+    return data, arrays

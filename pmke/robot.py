@@ -1,0 +1,289 @@
+"""A robot arm as pmke sees it: a Pinocchio model plus an end-effector task.
+
+Model versus data as in Pinocchio: :class:`Robot` owns one ``pin.Model`` and one
+``pin.Data`` and exposes the few algorithms the planners need as methods over a
+joint vector ``q``. Joint vectors are *angles* (one real number per degree of
+freedom, rad or m), also for continuous joints, which Pinocchio stores as
+(cos, sin); :meth:`Robot.to_pin` converts.
+
+Task spaces (rows of the task vector ``x``):
+
+- ``xy``: planar position of the end-effector frame in the world, m (2 rows);
+- ``xyz``: position, m (3 rows);
+- ``pose``: position, m, and orientation as a rotation vector ``log3(R)``,
+  rad (6 rows). Orientation errors are ``log3(R_ref R^T)``, in the world frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from . import registry
+from .exceptions import RobotError
+
+TASK_ROWS = {"xy": 2, "xyz": 3, "pose": 6}
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@dataclass(frozen=True)
+class JointInfo:
+    """One degree of freedom: name, kind and limits (rad or m, rad/s or m/s)."""
+
+    name: str
+    kind: str
+    lower: float
+    upper: float
+    velocity: float
+
+    @property
+    def continuous(self) -> bool:
+        return not np.isfinite(self.lower)
+
+
+def check_urdf(path: Path) -> None:
+    """Parse a URDF with yourdfpy so that a broken file gets one clear message."""
+    import logging
+
+    import yourdfpy
+
+    if not path.is_file():
+        raise RobotError(f"{path}: no such URDF file")
+    logging.getLogger("yourdfpy").setLevel(logging.CRITICAL)
+    try:
+        urdf = yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=False)
+    except Exception as exc:  # lxml and yourdfpy raise many kinds
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise RobotError(f"{path}: malformed URDF: {first}") from None
+    movable = [j for j in urdf.robot.joints if j.type in ("revolute", "continuous", "prismatic")]
+    if not movable:
+        raise RobotError(f"{path}: the URDF has no movable joint")
+
+
+class Robot:
+    """An arm with an end-effector frame and a task space.
+
+    Args:
+        model: Pinocchio model (only 1-DOF joints: revolute, continuous, prismatic).
+        ee_frame: name of the end-effector frame.
+        task: ``xy``, ``xyz`` or ``pose``.
+        name: display name.
+        urdf: where the model came from, and ``package_dirs`` to resolve its meshes.
+    """
+
+    def __init__(
+        self,
+        model: pin.Model,
+        ee_frame: str,
+        task: str = "xyz",
+        name: str = "robot",
+        urdf: Path | None = None,
+        package_dirs: tuple[str, ...] = (),
+    ) -> None:
+        if task not in TASK_ROWS:
+            raise RobotError(f"unknown task space '{task}'; use one of {', '.join(TASK_ROWS)}")
+        if not model.existFrame(ee_frame):
+            raise RobotError(f"frame '{ee_frame}' is not in the model of {name}")
+        self.model, self.name, self.task, self.ee_frame = model, name, task, ee_frame
+        self.urdf, self.package_dirs = urdf, package_dirs
+        self.data = model.createData()
+        self.frame_id = _frame_id(model, ee_frame)
+        self.joints = _joint_infos(model, name)
+        self.nv = model.nv
+        self.m = TASK_ROWS[task]
+        self._map_configuration()
+        self._model_no_gravity = pin.Model(model)
+        self._model_no_gravity.gravity = pin.Motion.Zero()
+        self._data_no_gravity = self._model_no_gravity.createData()
+
+    # ---- construction -------------------------------------------------
+    def _map_configuration(self) -> None:
+        direct_q, direct_v, cos_q, cont_v = [], [], [], []
+        for j in self.model.joints[1:]:
+            if j.nq == 1:
+                direct_q.append(j.idx_q)
+                direct_v.append(j.idx_v)
+            else:
+                cos_q.append(j.idx_q)
+                cont_v.append(j.idx_v)
+        self._direct_q, self._direct_v = np.array(direct_q, int), np.array(direct_v, int)
+        self._cos_q, self._cont_v = np.array(cos_q, int), np.array(cont_v, int)
+        self._identity_map = not cos_q and direct_q == list(range(self.model.nq))
+
+    @property
+    def lower(self) -> np.ndarray:
+        return np.array([j.lower for j in self.joints])
+
+    @property
+    def upper(self) -> np.ndarray:
+        return np.array([j.upper for j in self.joints])
+
+    @property
+    def velocity_limit(self) -> np.ndarray:
+        return np.array([j.velocity for j in self.joints])
+
+    def to_pin(self, q: np.ndarray) -> np.ndarray:
+        """Joint angles (nv) to Pinocchio's configuration vector (nq)."""
+        if self._identity_map:
+            return q
+        qp = np.empty(self.model.nq)
+        qp[self._direct_q] = q[self._direct_v]
+        qp[self._cos_q] = np.cos(q[self._cont_v])
+        qp[self._cos_q + 1] = np.sin(q[self._cont_v])
+        return qp
+
+    # ---- kinematics ---------------------------------------------------
+    def frame_placement(self, q: np.ndarray) -> pin.SE3:
+        """World placement of the end-effector frame at ``q``."""
+        pin.framesForwardKinematics(self.model, self.data, self.to_pin(q))
+        return self.data.oMf[self.frame_id]
+
+    def task_vector(self, placement: pin.SE3) -> np.ndarray:
+        """Task coordinates of a placement (m, and rad for ``pose``)."""
+        p = placement.translation
+        if self.task == "xy":
+            return p[:2].copy()
+        if self.task == "xyz":
+            return p.copy()
+        return np.concatenate([p, pin.log3(placement.rotation)])
+
+    def forward(self, q: np.ndarray) -> np.ndarray:
+        """Task coordinates ``x(q)`` of the end effector."""
+        return self.task_vector(self.frame_placement(q))
+
+    def kinematics(self, q: np.ndarray) -> tuple[pin.SE3, np.ndarray]:
+        """End-effector placement and task Jacobian ``J`` (m x nv) at ``q``, one pass."""
+        J6 = pin.computeFrameJacobian(self.model, self.data, self.to_pin(q), self.frame_id, _LWA)
+        pin.updateFramePlacement(self.model, self.data, self.frame_id)
+        return self.data.oMf[self.frame_id], J6[: self.m] if self.m < 6 else J6
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Task Jacobian: d x / d q, world-aligned, (m x nv)."""
+        return self.kinematics(q)[1].copy()
+
+    def task_error(self, placement: pin.SE3, x_ref: np.ndarray) -> np.ndarray:
+        """``x_ref - x``; for ``pose`` the orientation part is ``log3(R_ref R^T)``."""
+        p = placement.translation
+        if self.task == "xy":
+            return x_ref - p[:2]
+        if self.task == "xyz":
+            return x_ref - p
+        r_ref = pin.exp3(x_ref[3:])
+        return np.concatenate([x_ref[:3] - p, pin.log3(r_ref @ placement.rotation.T)])
+
+    def position_error(self, err: np.ndarray) -> float:
+        """Norm of the position part of a task error, m."""
+        return float(np.linalg.norm(err[:3] if self.task == "pose" else err))
+
+    # ---- dynamics -----------------------------------------------------
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """Joint-space inertia matrix ``M(q)`` (CRBA), symmetric, kg m^2."""
+        M = pin.crba(self.model, self.data, self.to_pin(q))
+        return np.triu(M) + np.triu(M, 1).T
+
+    def kinetic_energy(self, q: np.ndarray, qd: np.ndarray) -> float:
+        """``1/2 qd^T M(q) qd``, J."""
+        return 0.5 * float(qd @ self.mass_matrix(q) @ qd)
+
+    def energy_gradient(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """``d/dq (1/2 v^T M(q) v)`` at fixed ``v``, J/rad.
+
+        RNEA with zero velocity and gravity gives ``tau = M(q) a``; its derivative
+        with ``a = v`` is ``d(M v)/dq``, and ``v^T`` of that, halved, is the gradient.
+        """
+        zero = np.zeros(self.nv)
+        dtau_dq, _, _ = pin.computeRNEADerivatives(
+            self._model_no_gravity, self._data_no_gravity, self.to_pin(q), zero, v
+        )
+        return 0.5 * (v @ dtau_dq)
+
+    def describe(self) -> dict:
+        """Joints, limits, frames, DOF and the redundancy of each task space."""
+        return {
+            "name": self.name,
+            "dof": self.nv,
+            "ee_frame": self.ee_frame,
+            "joints": [j.__dict__ for j in self.joints],
+            "frames": [f.name for f in self.model.frames],
+            "redundancy": {t: self.nv - r for t, r in TASK_ROWS.items()},
+        }
+
+
+def _frame_id(model: pin.Model, name: str) -> int:
+    """Id of the frame called ``name``; a body frame wins where names repeat."""
+    ids = [i for i, f in enumerate(model.frames) if f.name == name]
+    bodies = [i for i in ids if model.frames[i].type == pin.FrameType.BODY]
+    return (bodies or ids)[0]
+
+
+def _joint_infos(model: pin.Model, name: str) -> list[JointInfo]:
+    infos = []
+    for jid in range(1, model.njoints):
+        j = model.joints[jid]
+        if j.nv != 1 or j.nq not in (1, 2):
+            raise RobotError(f"{name}: joint '{model.names[jid]}' ({j.shortname()}) is not a 1-DOF joint")
+        kind = j.shortname().replace("JointModel", "")
+        if j.nq == 2:
+            lo, hi = -np.inf, np.inf
+        else:
+            lo, hi = float(model.lowerPositionLimit[j.idx_q]), float(model.upperPositionLimit[j.idx_q])
+            if lo >= hi or lo < -1e10:
+                lo, hi = -np.inf, np.inf
+        vel = float(model.velocityLimit[j.idx_v]) if model.velocityLimit[j.idx_v] > 0 else np.inf
+        infos.append(JointInfo(model.names[jid], kind, lo, hi, vel))
+    return infos
+
+
+def resolve(source: str, base: Path | None = None) -> tuple[Path, registry.ArmEntry | None]:
+    """A URDF path (relative to ``base``) or an example-robot-data arm name."""
+    looks_like_file = source.endswith((".urdf", ".xml")) or "/" in source or "\\" in source
+    if looks_like_file:
+        path = Path(source)
+        if not path.is_absolute() and base is not None:
+            path = base / path
+        return path, None
+    entry = registry.lookup(source)
+    return registry.robots_dir() / entry.urdf, entry
+
+
+def load_robot(
+    source: str,
+    ee_frame: str | None = None,
+    task: str = "xyz",
+    locked_joints: list[str] | None = None,
+    base: Path | None = None,
+) -> Robot:
+    """Load an arm from a URDF path or an example-robot-data name.
+
+    Args:
+        source: URDF path (resolved against ``base``) or a name such as ``panda``.
+        ee_frame: end-effector frame; default: the registry's, else the model's last frame.
+        task: task space, ``xy``, ``xyz`` or ``pose``.
+        locked_joints: joints held at their neutral value (default: the registry's,
+            such as Panda's fingers).
+    """
+    path, entry = resolve(source, base)
+    check_urdf(path)
+    package_dirs: tuple[str, ...] = (str(path.parent),)
+    if entry is not None:
+        package_dirs = (str(registry.share_dir()),)
+    try:
+        model = pin.buildModelFromUrdf(str(path))
+    except Exception as exc:
+        raise RobotError(f"{path}: Pinocchio cannot build the model: {str(exc).splitlines()[0]}") from None
+    locked = list(locked_joints) if locked_joints is not None else list(entry.locked_joints if entry else ())
+    if locked:
+        missing = [n for n in locked if not model.existJointName(n)]
+        if missing:
+            raise RobotError(f"locked joint '{missing[0]}' is not in the model of {path.name}")
+        ids = [model.getJointId(n) for n in locked]
+        model = pin.buildReducedModel(model, ids, pin.neutral(model))
+    if model.nv == 0:
+        raise RobotError(f"{path}: the model has no movable joint left")
+    if ee_frame is None:
+        ee_frame = entry.ee_frame if entry else model.frames[len(model.frames) - 1].name
+    name = entry.name if entry else path.stem
+    return Robot(model, ee_frame, task, name=name, urdf=path, package_dirs=package_dirs)
