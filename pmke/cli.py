@@ -29,6 +29,16 @@ def _cmd_run(args: argparse.Namespace) -> None:
     print(f"wrote {out}/result.json and {out}/motion.npz")
 
 
+def _cmd_compare(args: argparse.Namespace) -> None:
+    from .compare import default_configs, format_table, run_compare
+
+    configs = args.configs or default_configs()
+    planners = [p.strip() for p in args.planners.split(",") if p.strip()]
+    table = run_compare(configs, planners, args.out)
+    print(format_table(table))
+    print(f"wrote {args.out}/compare.json and {args.out}/compare.md")
+
+
 def _cmd_robots(args: argparse.Namespace) -> None:
     from .registry import available
     from .robot import load_robot
@@ -55,6 +65,12 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--planner", help="planner name (default: the config's)")
     r.add_argument("--out", help="output folder (default: runs/CONFIG/PLANNER)")
     r.set_defaults(func=_cmd_run)
+
+    c = sub.add_parser("compare", help="run several planners on several configs (paper Table 5)")
+    c.add_argument("configs", nargs="*", help="YAML configs (default: the paper's four)")
+    c.add_argument("--planners", default="lsv,pmke", help="comma-separated planner names (default: lsv,pmke)")
+    c.add_argument("--out", default="runs/compare", help="output folder (default: runs/compare)")
+    c.set_defaults(func=_cmd_compare)
 
     sub.add_parser("robots", help="list the arms loadable by name").set_defaults(func=_cmd_robots)
 

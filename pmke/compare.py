@@ -1,0 +1,123 @@
+"""Run several planners on several configs and tabulate them like the paper's Table 5.
+
+For each config, each planner's kinetic-energy integral and its difference
+relative to PMKE, ``100 (E - E_pmke) / E_pmke`` %, PMKE's compute time and
+which runs met a singularity.
+"""
+
+from __future__ import annotations
+
+import sys
+import sysconfig
+from pathlib import Path
+from typing import Callable
+
+from .api import plan
+from .config import load_config
+from .exceptions import ConfigError
+from .planners import check_name
+from .result import Result, write_folder
+
+REFERENCE = "pmke"
+
+
+def default_configs() -> list[Path]:
+    """The paper's four configs: from ./configs/paper, the source tree, or the installed copy."""
+    here = Path(__file__).resolve().parent
+    for folder in (Path.cwd() / "configs" / "paper", here.parent / "configs" / "paper",
+                   Path(sysconfig.get_path("data")) / "share" / "pmke" / "configs" / "paper"):
+        found = sorted(folder.glob("sim*.yaml"))
+        if found:
+            return found
+    raise ConfigError("no config given and the paper's configs/paper/*.yaml were not found")
+
+
+def _progress(msg: str) -> None:
+    print(msg, file=sys.stderr, flush=True)
+
+
+def run_compare(
+    configs: list[str | Path],
+    planners: list[str] | None = None,
+    out: str | Path | None = None,
+    progress: Callable[[str], None] | None = _progress,
+) -> dict:
+    """Run every planner on every config; return (and optionally write) the table.
+
+    All configs are validated before the first plan runs. With ``out``, writes
+    ``compare.json``, ``compare.md`` and each run's result folder
+    ``out/CONFIG/PLANNER``.
+    """
+    planners = planners or ["lsv", "pmke"]
+    for name in planners:
+        check_name(name)
+    loaded = [load_config(c) for c in configs]
+    rows, results = [], {}
+    total, done = len(loaded) * len(planners), 0
+    for cfg in loaded:
+        per: dict[str, Result] = {}
+        for name in planners:
+            done += 1
+            if progress:
+                progress(f"[{done}/{total}] {cfg.name}: {name} ...")
+            per[name] = plan(cfg, name)
+            if progress:
+                progress(f"[{done}/{total}] {cfg.name}: {name} done in {per[name].wall_time:.2f} s")
+        results[cfg.name] = per
+        rows.append(_row(cfg.name, per))
+    table = {"planners": planners, "reference": REFERENCE if REFERENCE in planners else planners[0], "rows": rows}
+    if out is not None:
+        write_compare(out, table, results)
+    return table
+
+
+def _row(name: str, per: dict[str, Result]) -> dict:
+    ref = REFERENCE if REFERENCE in per else next(iter(per))
+    e_ref = per[ref].metrics["kinetic_energy_integral"]
+    row = {"config": name, "planners": {}}
+    for pname, r in per.items():
+        e = r.metrics["kinetic_energy_integral"]
+        row["planners"][pname] = {
+            "kinetic_energy_integral": e,
+            "relative_to_reference_percent": 100.0 * (e - e_ref) / e_ref if e_ref > 0 else None,
+            "singular": bool(r.motion.singular),
+            "singular_time": r.motion.singular_time,
+            "max_tracking_error": r.metrics["max_tracking_error"],
+            "wall_time": r.wall_time,
+            **({k: r.motion.info[k] for k in ("updates", "failed_updates") if k in r.motion.info}),
+        }
+    return row
+
+
+def format_table(table: dict, markdown: bool = False) -> str:
+    """The Table 5 layout as aligned text (or Markdown)."""
+    planners, ref = table["planners"], table["reference"]
+    order = [ref] + [p for p in planners if p != ref]
+    head = ["config"] + [f"{p.upper()} [J s]" for p in order] + [f"{ref.upper()} time [s]", "singular"]
+    body = []
+    for row in table["rows"]:
+        cells = [row["config"]]
+        for p in order:
+            d = row["planners"][p]
+            rel = "" if p == ref else f" ({d['relative_to_reference_percent']:+.1f} %)"
+            cells.append(f"{d['kinetic_energy_integral']:.3e}{rel}")
+        cells.append(f"{row['planners'][ref]['wall_time']:.3f}")
+        sing = [f"{p} at {d['singular_time']:.2f} s" for p, d in row["planners"].items() if d["singular"]]
+        cells.append(", ".join(sing) or "none")
+        body.append(cells)
+    if markdown:
+        lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        return "\n".join(lines + ["| " + " | ".join(c) + " |" for c in body]) + "\n"
+    widths = [max(len(r[i]) for r in [head] + body) for i in range(len(head))]
+    fmt = "  ".join(f"{{:{w}}}" for w in widths)
+    return "\n".join([fmt.format(*head), fmt.format(*["-" * w for w in widths])] + [fmt.format(*c) for c in body])
+
+
+def write_compare(out: str | Path, table: dict, results: dict[str, dict[str, Result]]) -> None:
+    """compare.json, compare.md and every run's result folder under ``out``."""
+    out = Path(out)
+    md = "# Kinetic-energy integral per planner (paper Table 5 layout)\n\n" + format_table(table, markdown=True)
+    write_folder(out, {"compare.json": table}, texts={"compare.md": md})
+    for cfg_name, per in results.items():
+        for pname, r in per.items():
+            r.save(out / cfg_name / pname)

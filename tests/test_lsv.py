@@ -1,0 +1,61 @@
+"""LSV against the paper's reported joint speeds and singular time (SCENARIOS.md)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from conftest import result
+
+# (sim, joint index, paper's peak speed in rad/s)
+PAPER_PEAKS = [
+    ("sim1", 0, 0.063), ("sim1", 2, 0.197),
+    ("sim2", 0, 0.196), ("sim2", 2, 0.529),
+    ("sim4", 0, 0.512),
+]
+
+
+@pytest.mark.parametrize("sim,joint,paper", PAPER_PEAKS)
+def test_lsv_peak_joint_speeds_match_the_paper(sim, joint, paper):
+    peak = result(sim, "lsv").peak_joint_speed[joint]
+    assert peak == pytest.approx(paper, rel=0.10)
+
+
+@pytest.mark.parametrize("sim", ["sim1", "sim2", "sim4"])
+def test_lsv_tracks_and_is_regular(sim):
+    r = result(sim, "lsv")
+    assert r.max_tracking_error < 1e-5
+    assert not r.motion.singular
+
+
+def test_lsv_sim3_hits_the_singularity_near_6_5_s():
+    r = result("sim3", "lsv")
+    assert r.motion.singular
+    assert 6.3 <= r.motion.singular_time <= 6.7
+    # before it, joint 1 peaks at the paper's 0.186 rad/s
+    before = r.motion.t < 6.3
+    assert np.max(np.abs(r.motion.qd[before, 0])) == pytest.approx(0.186, rel=0.10)
+    assert r.to_json()["singular_time"] == r.motion.singular_time
+
+
+def test_lsv_sim4_spectral_radius_is_smallest_near_5_71_s():
+    assert result("sim4", "lsv").metrics["spectral_radius_min_time"] == pytest.approx(5.71, abs=0.1)
+
+
+@pytest.mark.parametrize("arm", ["panda_line", "ur5_circle"])
+def test_lsv_on_real_arms_tracks(arm):
+    r = result(arm, "lsv")
+    assert r.max_tracking_error < 1e-5
+    assert np.all(np.isfinite(r.motion.q))
+
+
+def test_energy_integral_equals_the_sum_of_its_definition():
+    """Recompute sum 1/2 qd^T M qd dt from the motion with an independent loop."""
+    from conftest import config
+
+    r, robot = result("sim1", "lsv"), config("sim1").robot
+    m = r.motion
+    e = sum(0.5 * m.qd[i] @ robot.mass_matrix(m.q[i]) @ m.qd[i] * m.dt for i in range(len(m.t) - 1))
+    assert r.kinetic_energy_integral == pytest.approx(e, rel=1e-12)
+    assert r.series["energy_integral"][-1] == pytest.approx(e, rel=1e-12)
+    np.testing.assert_allclose(np.diff(m.q, axis=0) / m.dt, m.qd[:-1], atol=1e-12)

@@ -1,0 +1,101 @@
+"""Pinocchio's model of space3dof.urdf against an analytic planar 3R model (paper Table 3)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import pmke
+
+MASS = np.array([0.615, 0.615, 0.307])
+LENGTH = np.array([0.176, 0.176, 0.1375])
+IZZ = np.array([0.001811, 0.003173, 0.002103])
+COM = np.array([0.0950, 0.0717, 0.0526])
+
+
+def _angles(q):
+    return np.cumsum(q)
+
+
+def analytic_fk(q):
+    a = _angles(q)
+    return np.array([np.sum(LENGTH * np.cos(a)), np.sum(LENGTH * np.sin(a))])
+
+
+def analytic_jacobian(q):
+    a = _angles(q)
+    J = np.zeros((2, 3))
+    for j in range(3):
+        J[0, j] = -np.sum(LENGTH[j:] * np.sin(a[j:]))
+        J[1, j] = np.sum(LENGTH[j:] * np.cos(a[j:]))
+    return J
+
+
+def analytic_mass(q):
+    """M = sum_i m_i Jc_i^T Jc_i + Izz_i Jw_i^T Jw_i, CoM Jacobians by hand."""
+    a = _angles(q)
+    M = np.zeros((3, 3))
+    for i in range(3):
+        Jc = np.zeros((2, 3))
+        for j in range(i + 1):
+            # point c_i on link i, moved by joint j: the links j..i-1 in full plus c_i
+            lengths = np.concatenate([LENGTH[j:i], [COM[i]]])
+            angles = a[j : i + 1]
+            Jc[0, j] = -np.sum(lengths * np.sin(angles))
+            Jc[1, j] = np.sum(lengths * np.cos(angles))
+        Jw = np.zeros(3)
+        Jw[: i + 1] = 1.0
+        M += MASS[i] * Jc.T @ Jc + IZZ[i] * np.outer(Jw, Jw)
+    return M
+
+
+@pytest.fixture
+def configurations():
+    return np.random.default_rng(7).uniform(-np.pi, np.pi, size=(25, 3))
+
+
+def test_forward_kinematics_matches_analytic(paper_robot, configurations):
+    for q in configurations:
+        np.testing.assert_allclose(paper_robot.forward(q), analytic_fk(q), atol=1e-12)
+
+
+def test_task_jacobian_matches_analytic(paper_robot, configurations):
+    for q in configurations:
+        np.testing.assert_allclose(paper_robot.jacobian(q), analytic_jacobian(q), atol=1e-12)
+
+
+def test_mass_matrix_matches_analytic(paper_robot, configurations):
+    for q in configurations:
+        M = paper_robot.mass_matrix(q)
+        np.testing.assert_allclose(M, M.T, atol=0)
+        np.testing.assert_allclose(M, analytic_mass(q), rtol=1e-10, atol=1e-12)
+
+
+def test_q_init_end_effector_is_the_papers_start(paper_robot):
+    np.testing.assert_allclose(paper_robot.forward(np.array([0, 0.327, -0.754])), [0.467828, -0.000413], atol=1e-6)
+
+
+@pytest.mark.parametrize("source,task", [("space3dof", "xy"), ("panda", "xyz"), ("ur5", "pose")])
+def test_energy_gradient_matches_finite_differences(source, task):
+    from conftest import URDF
+
+    robot = pmke.load_robot(str(URDF) if source == "space3dof" else source, task=task)
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        q, v = rng.uniform(-1.5, 1.5, robot.nv), rng.normal(size=robot.nv)
+        eps = 1e-6
+        fd = [(robot.kinetic_energy(q + eps * e, v) - robot.kinetic_energy(q - eps * e, v)) / (2 * eps)
+              for e in np.eye(robot.nv)]
+        np.testing.assert_allclose(robot.energy_gradient(q, v), fd, rtol=1e-6, atol=1e-9)
+
+
+def test_task_jacobian_matches_finite_differences_on_panda():
+    robot = pmke.load_robot("panda", task="xyz")
+    q = np.array([0.1, -0.6, 0.2, -2.2, 0.1, 1.6, 0.7])
+    eps = 1e-7
+    fd = np.array([(robot.forward(q + eps * e) - robot.forward(q - eps * e)) / (2 * eps) for e in np.eye(7)]).T
+    np.testing.assert_allclose(robot.jacobian(q), fd, atol=1e-7)
+
+
+def test_panda_fingers_are_locked_by_default():
+    assert pmke.load_robot("panda").nv == 7
