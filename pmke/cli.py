@@ -78,6 +78,12 @@ def build_parser() -> argparse.ArgumentParser:
     i.add_argument("robot", help="URDF path or example-robot-data name")
     i.add_argument("--ee-frame", help="end-effector frame (default: the last frame)")
     i.set_defaults(func=_cmd_inspect)
+
+    try:
+        from viz.cli import add_parsers
+    except ImportError:  # viz not installed beside pmke
+        return p
+    add_parsers(sub)
     return p
 
 

@@ -121,3 +121,8 @@ def write_compare(out: str | Path, table: dict, results: dict[str, dict[str, Res
     for cfg_name, per in results.items():
         for pname, r in per.items():
             r.save(out / cfg_name / pname)
+    try:
+        from viz.report import write_compare_artifacts
+    except ImportError:  # viz not installed beside pmke
+        return
+    write_compare_artifacts(out, table, results)

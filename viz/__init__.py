@@ -1,0 +1,1 @@
+"""Browser replay (meshcat) and the paper's figures (matplotlib) for pmke results."""
