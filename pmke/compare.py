@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import sys
 import sysconfig
+from collections.abc import Callable
 from pathlib import Path
-from typing import Callable
 
 from .api import plan
 from .config import load_config

@@ -135,7 +135,9 @@ def _q_init(sec: dict, robot: Robot) -> np.ndarray:
     bad = np.flatnonzero((q < robot.lower - 1e-9) | (q > robot.upper + 1e-9))
     if bad.size:
         j = robot.joints[bad[0]]
-        raise ConfigError(f"robot.q_init[{bad[0]}]: {q[bad[0]]} is outside the limits of {j.name} [{j.lower}, {j.upper}]")
+        raise ConfigError(
+            f"robot.q_init[{bad[0]}]: {q[bad[0]]} is outside the limits of {j.name} [{j.lower}, {j.upper}]"
+        )
     return q
 
 

@@ -47,7 +47,9 @@ ARMS: dict[str, ArmEntry] = {
             srdf="kinova_description/srdf/kinova.srdf",
         ),
         ArmEntry("xarm7", "xarm_description/urdf/xarm7.urdf", "link_eef", srdf="xarm_description/srdf/xarm7.srdf"),
-        ArmEntry("z1", "z1_description/urdf/z1.urdf", "gripperStator", ("jointGripper",), "z1_description/srdf/z1.srdf"),
+        ArmEntry(
+            "z1", "z1_description/urdf/z1.urdf", "gripperStator", ("jointGripper",), "z1_description/srdf/z1.srdf"
+        ),
     )
 }
 

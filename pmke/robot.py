@@ -18,6 +18,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+from xml.etree import ElementTree
 
 import numpy as np
 import pinocchio as pin
@@ -52,6 +53,12 @@ def check_urdf(path: Path) -> None:
 
     if not path.is_file():
         raise RobotError(f"{path}: no such URDF file")
+    try:  # yourdfpy's parser recovers from broken XML, so check well-formedness first
+        ElementTree.parse(path)
+    except ElementTree.ParseError as exc:
+        raise RobotError(f"{path}: malformed URDF (XML): {exc}") from None
+    except OSError as exc:
+        raise RobotError(f"{path}: cannot read: {exc.strerror}") from None
     logging.getLogger("yourdfpy").setLevel(logging.CRITICAL)
     try:
         urdf = yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=False)

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 from pathlib import Path
 
 import pytest
@@ -15,14 +15,14 @@ ARMS = ROOT / "configs" / "arms"
 URDF = ROOT / "robots" / "space3dof.urdf"
 
 
-@lru_cache(maxsize=None)
+@cache
 def config(name: str) -> pmke.Config:
     """A shipped config by short name: sim1..sim4, panda_line, ur5_circle."""
     folder = PAPER if name.startswith("sim") else ARMS
     return pmke.load_config(folder / f"{name}.yaml")
 
 
-@lru_cache(maxsize=None)
+@cache
 def result(name: str, planner: str) -> pmke.Result:
     """A planned result, computed once per test session."""
     return pmke.plan(config(name), planner)

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from conftest import result
 
 # (sim, joint index, paper's peak speed in rad/s)

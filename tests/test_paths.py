@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from conftest import config
+
 from pmke.paths import Circle, Line, TimedPath, Waypoints
 from pmke.timing import abscissa
 

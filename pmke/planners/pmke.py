@@ -137,7 +137,7 @@ class _Predictor:
         """Previous prediction at the new sample times, projected onto the path."""
         tracker = Tracker(self.robot, self.cfg.singular_threshold, corrections=0)
         guesses, prev = [], q
-        for t, x in zip(times, targets):
+        for t, x in zip(times, targets, strict=True):
             guess = self.spline(min(t, self.spline.x[-1])) if self.spline is not None else prev
             for _ in range(8):
                 placement, J = self.robot.kinematics(guess)

@@ -33,7 +33,8 @@ class WindowProblem:
     """
 
     def __init__(self, robot: Robot, q0: np.ndarray, targets: np.ndarray, prediction_step: float) -> None:
-        self.robot, self.q0, self.targets, self.dT = robot, np.asarray(q0, float), np.atleast_2d(targets), prediction_step
+        self.robot, self.dT = robot, prediction_step
+        self.q0, self.targets = np.asarray(q0, float), np.atleast_2d(targets)
         self.h, self.n = len(self.targets), robot.nv
         # Scale so the optimiser sees numbers of order |dq|^2 whatever the arm's inertia.
         self.scale = prediction_step / max(float(np.trace(robot.mass_matrix(self.q0))), 1e-12)

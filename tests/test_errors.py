@@ -1,0 +1,146 @@
+"""Bad input: one line on stderr naming the culprit, exit status 2, no traceback, nothing written."""
+
+from __future__ import annotations
+
+import copy
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+from conftest import PAPER, URDF
+
+BASE = yaml.safe_load((PAPER / "sim1.yaml").read_text())
+BASE["robot"]["urdf"] = str(URDF)
+
+
+def run_cli(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "pmke", *args], capture_output=True, text=True, cwd=cwd, timeout=120)
+
+
+def assert_one_line_error(proc: subprocess.CompletedProcess, *needles: str) -> str:
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert "Traceback" not in proc.stderr
+    for needle in needles:
+        assert needle in lines[0], lines[0]
+    return lines[0]
+
+
+def write_config(tmp_path: Path, edit=None, text: str | None = None) -> Path:
+    path = tmp_path / "run.yaml"
+    if text is None:
+        cfg = copy.deepcopy(BASE)
+        edit(cfg)
+        text = yaml.safe_dump(cfg)
+    path.write_text(text)
+    return path
+
+
+def _set(section: str, key: str, value):
+    def edit(cfg):
+        cfg[section][key] = value
+    return edit
+
+
+def _drop(section: str, key: str):
+    def edit(cfg):
+        cfg[section].pop(key)
+    return edit
+
+
+CASES = {
+    "unknown key with suggestion": (_set("planner", "horizn", 2), ["planner.horizn", "horizon"]),
+    "unknown section": (lambda c: c.update(plannr={}), ["plannr", "planner"]),
+    "wrong type": (_set("path", "length", "long"), ["path.length", "number"]),
+    "dt zero": (_set("planner", "dt", 0.0), ["planner.dt", "> 0"]),
+    "dt negative": (_set("planner", "dt", -0.01), ["planner.dt"]),
+    "duration not whole steps": (_set("path", "duration", 10.005), ["path.duration", "whole multiple"]),
+    "q_init wrong length": (_set("robot", "q_init", [0.0, 0.3]), ["robot.q_init", "3 joints"]),
+    "q_init NaN": (_set("robot", "q_init", [0.0, float("nan"), 0.1]), ["robot.q_init", "finite"]),
+    "q_init outside limits": (_set("robot", "q_init", [0.0, 7.0, 0.1]), ["robot.q_init[1]", "limits"]),
+    "unknown robot name": (lambda c: (c["robot"].pop("urdf"), c["robot"].update(name="pandaa")), ["pandaa", "panda"]),
+    "frame not in model": (_set("robot", "ee_frame", "tool9"), ["tool9", "not in the model"]),
+    "unknown task": (_set("robot", "task", "xz"), ["robot.task", "xy"]),
+    "zero length path": (_set("path", "length", 0.0), ["path.length", "> 0"]),
+    "NaN direction": (_set("path", "direction", [float("nan"), 1.0]), ["path.direction"]),
+    "zero direction": (_set("path", "direction", [0.0, 0.0]), ["path.direction", "zero"]),
+    "direction wrong size": (_set("path", "direction", [1.0, 0.0, 0.0]), ["path.direction", "2 numbers"]),
+    "missing length": (_drop("path", "length"), ["path.length", "required"]),
+    "update interval not multiple": (_set("planner", "update_interval", 0.505), ["planner.update_interval"]),
+    "prediction step not multiple": (_set("planner", "prediction_step", 1.003), ["planner.prediction_step"]),
+    "horizon zero": (_set("planner", "horizon", 0), ["planner.horizon", ">= 1"]),
+    "horizon not integer": (_set("planner", "horizon", 1.5), ["planner.horizon", "whole number"]),
+    "unknown planner": (_set("planner", "name", "pmk"), ["pmk", "pmke"]),
+    "missing urdf file": (_set("robot", "urdf", "nowhere.urdf"), ["nowhere.urdf", "no such URDF"]),
+}
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_config_errors(case, tmp_path):
+    edit, needles = CASES[case]
+    cfg = write_config(tmp_path, edit)
+    out = tmp_path / "out"
+    proc = run_cli("run", str(cfg), "--out", str(out))
+    assert_one_line_error(proc, *needles)
+    assert not out.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run.yaml"]
+
+
+def test_missing_config_file(tmp_path):
+    assert_one_line_error(run_cli("run", str(tmp_path / "none.yaml")), "none.yaml", "no such config")
+
+
+def test_yaml_syntax_error(tmp_path):
+    cfg = write_config(tmp_path, text="robot: {urdf: x\npath: [1, 2\n")
+    assert_one_line_error(run_cli("run", str(cfg)), "run.yaml", "YAML syntax error", "line")
+
+
+def test_not_a_mapping(tmp_path):
+    cfg = write_config(tmp_path, text="- 1\n- 2\n")
+    assert_one_line_error(run_cli("run", str(cfg)), "run.yaml", "mapping")
+
+
+def test_malformed_urdf(tmp_path):
+    bad = tmp_path / "bad.urdf"
+    bad.write_text("<robot name='x'><link name='a'></robot")
+    cfg = write_config(tmp_path, _set("robot", "urdf", str(bad)))
+    assert_one_line_error(run_cli("run", str(cfg)), "bad.urdf", "malformed URDF")
+
+
+def test_urdf_without_movable_joint(tmp_path):
+    still = tmp_path / "still.urdf"
+    still.write_text("<robot name='still'><link name='a'/><link name='b'/>"
+                     "<joint name='j' type='fixed'><parent link='a'/><child link='b'/></joint></robot>")
+    cfg = write_config(tmp_path, _set("robot", "urdf", str(still)))
+    assert_one_line_error(run_cli("run", str(cfg)), "still.urdf", "no movable joint")
+
+
+def test_unknown_planner_on_the_command_line(tmp_path):
+    cfg = write_config(tmp_path, lambda c: None)
+    out = tmp_path / "out"
+    assert_one_line_error(run_cli("run", str(cfg), "--planner", "lvs", "--out", str(out)), "lvs", "lsv")
+    assert not out.exists()
+
+
+def test_inspect_unknown_robot():
+    assert_one_line_error(run_cli("inspect", "ur55"), "ur55", "ur5")
+
+
+def test_compare_validates_every_config_before_running(tmp_path):
+    bad = write_config(tmp_path, _set("planner", "dt", 0))
+    out = tmp_path / "cmp"
+    proc = run_cli("compare", str(PAPER / "sim1.yaml"), str(bad), "--out", str(out))
+    assert_one_line_error(proc, "planner.dt")
+    assert not out.exists()
+
+
+def test_relative_urdf_resolves_against_the_config_folder(tmp_path):
+    (tmp_path / "arm").mkdir()
+    (tmp_path / "arm" / "a.urdf").write_text(URDF.read_text())
+    cfg = write_config(tmp_path, _set("robot", "urdf", "arm/a.urdf"))
+    import pmke
+
+    assert pmke.load_config(cfg).robot.nv == 3
