@@ -101,6 +101,7 @@ class Robot:
         self.joints = _joint_infos(model, name)
         self.nv = model.nv
         self.m = TASK_ROWS[task]
+        self._lower = np.tril_indices(self.nv, -1)
         self._map_configuration()
         self._model_no_gravity = pin.Model(model)
         self._model_no_gravity.gravity = pin.Motion.Zero()
@@ -188,8 +189,9 @@ class Robot:
     # ---- dynamics -----------------------------------------------------
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia matrix ``M(q)`` (CRBA), symmetric, kg m^2."""
-        M = pin.crba(self.model, self.data, self.to_pin(q))
-        return np.triu(M) + np.triu(M, 1).T
+        M = pin.crba(self.model, self.data, self.to_pin(q)).copy()
+        M[self._lower] = M.T[self._lower]  # CRBA fills the upper triangle
+        return M
 
     def kinetic_energy(self, q: np.ndarray, qd: np.ndarray) -> float:
         """``1/2 qd^T M(q) qd``, J."""
@@ -206,6 +208,18 @@ class Robot:
             self._model_no_gravity, self._data_no_gravity, self.to_pin(q), zero, v
         )
         return 0.5 * (v @ dtau_dq)
+
+    def mass_and_energy_gradient(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``M(q)`` and :meth:`energy_gradient` from one RNEA-derivatives pass.
+
+        With zero velocity and gravity, ``d tau / d a`` is ``M(q)`` itself.
+        """
+        dtau_dq, _, dtau_da = pin.computeRNEADerivatives(
+            self._model_no_gravity, self._data_no_gravity, self.to_pin(q), np.zeros(self.nv), v
+        )
+        M = dtau_da.copy()
+        M[self._lower] = M.T[self._lower]
+        return M, 0.5 * (v @ dtau_dq)
 
     def describe(self) -> dict:
         """Joints, limits, frames, DOF and the redundancy of each task space."""

@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import config, result
 
 import pmke
-from conftest import config, result
 
 # paper Table 5, PMKE / LSV
 PAPER_RATIO = {"sim1": 0.679, "sim2": 0.760, "sim3": 0.349, "sim4": 0.768}

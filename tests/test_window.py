@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from conftest import URDF
 
 import pmke
-from conftest import URDF
 from pmke.planners.window import WindowProblem
 
 

@@ -34,7 +34,7 @@ COMMON_FIELDS: dict[str, Field] = {
     "name": Field("str", "pmke"),
     "dt": Field("float", 0.01, positive),
     "singular_threshold": Field("float", 1e-2, positive),
-    "corrections": Field("int", 2, lambda v: None if v >= 0 else "must be >= 0"),
+    "corrections": Field("int", 1, lambda v: None if v >= 0 else "must be >= 0"),
 }
 
 
@@ -56,7 +56,10 @@ def whole_multiple(value: float, step: float, field: str, unit: str = "s") -> in
 
 @dataclass
 class StepResult:
+    """The next configuration, and what the step saw at the current one."""
+
     q: np.ndarray
+    x: np.ndarray
     sigma_min: float
     damped: bool
 
@@ -64,7 +67,7 @@ class StepResult:
 class Tracker:
     """The IK step of eq. (2) with dead-beat tracking and singularity handling."""
 
-    def __init__(self, robot: Robot, singular_threshold: float = 1e-2, corrections: int = 2) -> None:
+    def __init__(self, robot: Robot, singular_threshold: float = 1e-2, corrections: int = 1) -> None:
         self.robot, self.threshold, self.corrections = robot, singular_threshold, corrections
         self.tol = 1e-11
 
@@ -80,6 +83,7 @@ class Tracker:
         """One IK step from ``q`` to the configuration that reaches ``x_next``."""
         robot = self.robot
         placement, J = robot.kinematics(q)
+        x = robot.task_vector(placement)
         Jp, V, smin, damped = self.pinv(J)
         dq = Jp @ robot.task_error(placement, x_next)
         if dq0 is not None:
@@ -91,7 +95,7 @@ class Tracker:
             if np.max(np.abs(e)) < self.tol:
                 break
             q1 = q1 + self.pinv(J)[0] @ e
-        return StepResult(q1, smin, damped)
+        return StepResult(q1, x, smin, damped)
 
 
 def run_tracking(
@@ -113,16 +117,17 @@ def run_tracking(
     q = np.empty((n_steps + 1, robot.nv))
     qd = np.zeros_like(q)
     sigma = np.empty(n_steps + 1)
+    x = np.empty_like(x_ref)
     q[0] = q_init
     singular_time = None
     for i in range(n_steps):
         dq0 = secondary(i, q[i], qd[:i]) if secondary else None
         r = tracker.step(q[i], x_ref[i + 1], dq0)
-        q[i + 1], sigma[i] = r.q, r.sigma_min
+        q[i + 1], x[i], sigma[i] = r.q, r.x, r.sigma_min
         qd[i] = (r.q - q[i]) / dt
         if r.damped and singular_time is None:
             singular_time = float(t[i])
-    _, J_end = robot.kinematics(q[-1])
+    placement, J_end = robot.kinematics(q[-1])
     sigma[-1] = np.linalg.svd(J_end, compute_uv=False)[-1]
-    x = np.array([robot.forward(qi) for qi in q])
+    x[-1] = robot.task_vector(placement)
     return Motion(t, q, qd, x, x_ref, sigma, singular_time is not None, singular_time)

@@ -30,7 +30,7 @@ class LSV:
     name: ClassVar[str] = "lsv"
     FIELDS: ClassVar[dict[str, Field]] = {}
 
-    def __init__(self, dt: float = 0.01, singular_threshold: float = 1e-2, corrections: int = 2, **_: object):
+    def __init__(self, dt: float = 0.01, singular_threshold: float = 1e-2, corrections: int = 1, **_: object):
         self.dt, self.singular_threshold, self.corrections = dt, singular_threshold, corrections
 
     def plan(self, robot: Robot, path: TimedPath, q_init: np.ndarray) -> Motion:

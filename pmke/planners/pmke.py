@@ -62,7 +62,7 @@ class PMKE:
         update_interval: float = 0.5,
         max_iterations: int = 100,
         singular_threshold: float = 1e-2,
-        corrections: int = 2,
+        corrections: int = 1,
         **_: object,
     ) -> None:
         self.dt, self.prediction_step, self.horizon = dt, prediction_step, horizon
@@ -97,6 +97,7 @@ class _Predictor:
         self.window = cfg.horizon * cfg.prediction_step
         self.last_start = path.duration - self.window
         self.spline = None
+        self.pred, self.pred_from = np.zeros((0, robot.nv)), 0
         self.times_ms: list[float] = []
         self.failed = 0
         self.messages: list[str] = []
@@ -108,7 +109,15 @@ class _Predictor:
             self._update(t, q, qd_hist)
         if self.spline is None:
             return None
-        return self.spline(min(t + dt, self.spline.x[-1])) - q
+        if i - self.pred_from >= len(self.pred):
+            self._evaluate(i)
+        return self.pred[i - self.pred_from] - q
+
+    def _evaluate(self, i: int) -> None:
+        """The spline at t_{i+1} .. t_{i+every}, at once (one call, not one per step)."""
+        dt = self.cfg.dt
+        times = np.minimum((i + 1 + np.arange(self.every)) * dt, self.spline.x[-1])
+        self.pred, self.pred_from = self.spline(times), i
 
     def _update(self, t0: float, q: np.ndarray, qd_hist: np.ndarray) -> None:
         cfg, robot = self.cfg, self.robot
@@ -122,12 +131,13 @@ class _Predictor:
         res = minimize(
             problem.cost, z0, jac=True, method="SLSQP",
             constraints=[{"type": "eq", "fun": problem.constraints, "jac": problem.constraints_jacobian}],
-            options={"maxiter": cfg.max_iterations, "ftol": 1e-12},
+            options={"maxiter": cfg.max_iterations, "ftol": 1e-10},
         )
         feasible = np.all(np.isfinite(res.x)) and np.max(np.abs(problem.constraints(res.x))) < 1e-6
         if res.success and feasible:
             knots = problem.configurations(res.x)
             self.spline = fit_prediction_spline(times, knots, v0, a0)
+            self.pred = self.pred[:0]
         else:
             self.failed += 1
             self.messages.append(f"t0 = {t0:.2f} s: {res.message}")

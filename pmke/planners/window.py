@@ -56,9 +56,10 @@ class WindowProblem:
         for k in range(1, self.h + 1):
             dq = Q[k] - Q[k - 1]
             qm = 0.5 * (Q[k] + Q[k - 1])
-            Mdq = self.robot.mass_matrix(qm) @ dq
+            M, g = self.robot.mass_and_energy_gradient(qm, dq)
+            Mdq = M @ dq
             total += 0.5 * dq @ Mdq
-            g = 0.5 * self.robot.energy_gradient(qm, dq)
+            g = 0.5 * g
             grad[k] += Mdq + g
             grad[k - 1] += -Mdq + g
         s = self.scale / self.dT
