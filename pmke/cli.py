@@ -39,6 +39,13 @@ def _cmd_compare(args: argparse.Namespace) -> None:
     print(f"wrote {args.out}/compare.json and {args.out}/compare.md")
 
 
+def _cmd_bench(args: argparse.Namespace) -> None:
+    from .bench import bench, format_bench
+    from .compare import default_configs
+
+    print(format_bench(bench(args.config or default_configs()[0], repeat=args.repeat)))
+
+
 def _cmd_robots(args: argparse.Namespace) -> None:
     from .registry import available
     from .robot import load_robot
@@ -71,6 +78,11 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--planners", default="lsv,pmke", help="comma-separated planner names (default: lsv,pmke)")
     c.add_argument("--out", default="runs/compare", help="output folder (default: runs/compare)")
     c.set_defaults(func=_cmd_compare)
+
+    b = sub.add_parser("bench", help="time PMKE per window and per run against LSV (not a test)")
+    b.add_argument("config", nargs="?", help="YAML config (default: the paper's sim 1)")
+    b.add_argument("--repeat", type=int, default=7, help="runs per planner; medians are reported")
+    b.set_defaults(func=_cmd_bench)
 
     sub.add_parser("robots", help="list the arms loadable by name").set_defaults(func=_cmd_robots)
 

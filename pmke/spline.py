@@ -16,6 +16,7 @@ one piece is quintic. Units follow the inputs (s; rad, rad/s, rad/s^2).
 
 from __future__ import annotations
 
+from functools import lru_cache
 from math import factorial
 
 import numpy as np
@@ -40,6 +41,46 @@ def _accel_gram(p: int, span: float) -> np.ndarray:
     return Q
 
 
+@lru_cache(maxsize=64)
+def _system(spans: tuple[float, ...]) -> tuple[int, np.ndarray, list[tuple[str, int]]]:
+    """Degree, and the matrix mapping the condition values to the coefficients.
+
+    The conditions depend only on the spans, so PMKE's windows (all spans dT)
+    share one factorised system. Rows are tagged with what their value is.
+    """
+    h = len(spans)
+    p = 4 if h >= 2 else 5
+    w = p + 1
+    rows, tags = [], []
+
+    def add(entries: list[tuple[int, np.ndarray]], tag: tuple[str, int]) -> None:
+        r = np.zeros(w * h)
+        for piece, coeffs in entries:
+            r[piece * w : (piece + 1) * w] += coeffs
+        rows.append(r)
+        tags.append(tag)
+
+    for k in range(h):
+        add([(k, _row(p, 0.0, 0))], ("knot", k))
+        add([(k, _row(p, spans[k], 0))], ("knot", k + 1))
+    add([(0, _row(p, 0.0, 1))], ("v0", 0))
+    add([(0, _row(p, 0.0, 2))], ("a0", 0))
+    add([(h - 1, _row(p, spans[-1], 1))], ("zero", 0))
+    add([(h - 1, _row(p, spans[-1], 2))], ("zero", 0))
+    for k in range(1, h):
+        for d in (1, 2):
+            add([(k - 1, _row(p, spans[k - 1], d)), (k, -_row(p, 0.0, d))], ("zero", 0))
+    A = np.array(rows)
+    if A.shape[0] == A.shape[1]:
+        return p, np.linalg.inv(A), tags
+    Q = np.zeros((w * h, w * h))
+    for k in range(h):
+        Q[k * w : (k + 1) * w, k * w : (k + 1) * w] = _accel_gram(p, spans[k])
+    m = A.shape[0]
+    kkt = np.block([[Q, A.T], [A, np.zeros((m, m))]])
+    return p, np.linalg.inv(kkt)[: w * h, w * h :], tags
+
+
 def fit_prediction_spline(times: np.ndarray, knots: np.ndarray, v0: np.ndarray, a0: np.ndarray) -> PPoly:
     """The spline of step 6 through ``knots`` (h+1, n) at ``times`` (h+1,).
 
@@ -48,38 +89,9 @@ def fit_prediction_spline(times: np.ndarray, knots: np.ndarray, v0: np.ndarray, 
     times = np.asarray(times, float)
     knots = np.atleast_2d(np.asarray(knots, float))
     h, n = len(times) - 1, knots.shape[1]
-    p = 4 if h >= 2 else 5
-    spans = np.diff(times)
-    w = p + 1
-    rows, rhs = [], []
-
-    def add(entries: list[tuple[int, np.ndarray]], value: np.ndarray) -> None:
-        r = np.zeros(w * h)
-        for piece, coeffs in entries:
-            r[piece * w : (piece + 1) * w] += coeffs
-        rows.append(r)
-        rhs.append(value)
-
-    zero = np.zeros(n)
-    for k in range(h):
-        add([(k, _row(p, 0.0, 0))], knots[k])
-        add([(k, _row(p, spans[k], 0))], knots[k + 1])
-    add([(0, _row(p, 0.0, 1))], np.asarray(v0, float))
-    add([(0, _row(p, 0.0, 2))], np.asarray(a0, float))
-    add([(h - 1, _row(p, spans[-1], 1))], zero)
-    add([(h - 1, _row(p, spans[-1], 2))], zero)
-    for k in range(1, h):
-        for d in (1, 2):
-            add([(k - 1, _row(p, spans[k - 1], d)), (k, -_row(p, 0.0, d))], zero)
-    A, B = np.array(rows), np.array(rhs)
-    if A.shape[0] == A.shape[1]:
-        coef = np.linalg.solve(A, B)
-    else:
-        Q = np.zeros((w * h, w * h))
-        for k in range(h):
-            Q[k * w : (k + 1) * w, k * w : (k + 1) * w] = _accel_gram(p, spans[k])
-        m = A.shape[0]
-        kkt = np.block([[Q, A.T], [A, np.zeros((m, m))]])
-        coef = np.linalg.solve(kkt, np.vstack([np.zeros((w * h, n)), B]))[: w * h]
-    c = coef.reshape(h, w, n)[:, ::-1, :].transpose(1, 0, 2)  # PPoly: highest power first
+    p, solve, tags = _system(tuple(np.round(np.diff(times), 12)))
+    values = {"v0": np.asarray(v0, float), "a0": np.asarray(a0, float), "zero": np.zeros(n)}
+    B = np.array([knots[i] if tag == "knot" else values[tag] for tag, i in tags])
+    coef = solve @ B
+    c = coef.reshape(h, p + 1, n)[:, ::-1, :].transpose(1, 0, 2)  # PPoly: highest power first
     return PPoly(c, times, extrapolate=True)
