@@ -46,4 +46,17 @@ def summary(robot: Robot, motion: Motion, s: dict[str, np.ndarray]) -> dict:
         "spectral_radius_min": float(np.min(rad)),
         "spectral_radius_min_time": float(motion.t[int(np.argmin(rad))]),
         "spectral_radius_max": float(np.max(rad)),
+        "max_limit_violation": limit_violation(robot, motion),
     }
+
+
+def limit_violation(robot: Robot, motion: Motion, tol: float = 1e-9) -> float:
+    """Largest excursion beyond a position (rad or m) or velocity (rad/s) limit; 0 when none.
+
+    Excursions below ``tol`` are rounding, not violations, and count as 0.
+    """
+    with np.errstate(invalid="ignore"):  # inf - inf on continuous joints
+        pos = np.maximum(robot.lower - motion.q, motion.q - robot.upper)
+        vel = np.abs(motion.qd) - robot.velocity_limit
+    worst = float(np.nanmax(np.concatenate([pos.ravel(), vel.ravel(), [0.0]])))
+    return worst if worst > tol else 0.0

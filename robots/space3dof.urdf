@@ -6,7 +6,7 @@
   Ixx and Iyy are not given by the paper and never enter planar motion; they are
   small, physically valid values (Iyy = Izz, Ixx = Izz / 20).
   The paper gives no joint limits; the links lie in stacked planes and may fold
-  past each other, so the limits are a wide +-2 pi.
+  past each other, so the limits are wide: +-2 pi, 10 rad/s.
 -->
 <robot name="space3dof">
   <material name="base_grey"><color rgba="0.35 0.35 0.38 1"/></material>
@@ -29,7 +29,7 @@
     <child link="link1"/>
     <origin xyz="0 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-6.28319" upper="6.28319" effort="10" velocity="3"/>
+    <limit lower="-6.28319" upper="6.28319" effort="10" velocity="10"/>
   </joint>
 
   <link name="link1">
@@ -55,7 +55,7 @@
     <child link="link2"/>
     <origin xyz="0.176 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-6.28319" upper="6.28319" effort="10" velocity="3"/>
+    <limit lower="-6.28319" upper="6.28319" effort="10" velocity="10"/>
   </joint>
 
   <link name="link2">
@@ -81,7 +81,7 @@
     <child link="link3"/>
     <origin xyz="0.176 0 0" rpy="0 0 0"/>
     <axis xyz="0 0 1"/>
-    <limit lower="-6.28319" upper="6.28319" effort="10" velocity="3"/>
+    <limit lower="-6.28319" upper="6.28319" effort="10" velocity="10"/>
   </joint>
 
   <link name="link3">

@@ -51,3 +51,15 @@ def test_window_energy_is_the_midpoint_rule_of_the_kinetic_energy():
     expected = sum(robot.kinetic_energy(0.5 * (Q[k] + Q[k - 1]), (Q[k] - Q[k - 1]) / problem.dT) * problem.dT
                    for k in (1, 2))
     assert problem.energy(z) == pytest.approx(expected, rel=1e-12)
+
+
+def test_speed_constraints_bound_the_sample_to_sample_speed():
+    problem, z = _problem("panda", "xyz", 4)
+    G, b = problem.speed_constraints()
+    Q = problem.configurations(z)
+    d = np.diff(Q, axis=0)  # signed sample-to-sample differences
+    vmax_dT = problem.robot.velocity_limit * problem.dT
+    expected = np.concatenate([(vmax_dT - d).ravel(), (vmax_dT + d).ravel()])  # both >= 0 iff |d| / dT <= vmax
+    np.testing.assert_allclose(np.sort(G @ z + b), np.sort(expected), atol=1e-12)
+    lo, hi = problem.bounds()
+    assert lo.shape == z.shape and np.all(lo < hi)

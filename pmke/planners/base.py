@@ -3,23 +3,15 @@
 A planner is a small object with one method, ``plan(robot, path, q_init)``,
 returning a :class:`~pmke.motion.Motion` sampled every ``dt`` seconds.
 
-The IK step (:class:`Tracker`) integrates eq. (2) from q_i to q_{i+1}:
-
-    dq = J^+ (x_ref(t_{i+1}) - x(q_i)) + (I - J^+ J) dq0
-
-The first term is the feed-forward motion plus feedback on the task error with
-gain 1/dt (dead-beat: the linearised error vanishes at the next sample);
-``dq0 = qd0 dt`` is the secondary task (zero for LSV). Up to
-``corrections`` Gauss-Newton steps ``q += J^+ e`` then remove the second-order
-remainder, so tracking is exact to ~1e-10 m. Where the smallest singular value
-of J falls below ``singular_threshold`` the step uses damped least squares
-with damping equal to the threshold, and the motion records the first time.
+:func:`run_tracking` integrates eq. (2) over a whole path with the IK step of
+:class:`~pmke.planners.tracker.Tracker`, for LSV (no secondary task) and PMKE
+(the prediction spline as secondary task); the motion records the first time
+the Jacobian was near-singular.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import ClassVar, Protocol
 
 import numpy as np
@@ -29,6 +21,9 @@ from ..motion import Motion
 from ..paths import TimedPath
 from ..robot import Robot
 from ..schema import Field, positive
+from .tracker import StepResult, Tracker
+
+__all__ = ["COMMON_FIELDS", "Planner", "StepResult", "Tracker", "run_tracking", "whole_multiple"]
 
 COMMON_FIELDS: dict[str, Field] = {
     "name": Field("str", "pmke"),
@@ -52,50 +47,6 @@ def whole_multiple(value: float, step: float, field: str, unit: str = "s") -> in
     if abs(k - round(k)) > 1e-6 or round(k) < 1:
         raise ConfigError(f"{field}: {value} {unit} is not a whole multiple of planner.dt = {step} {unit}")
     return int(round(k))
-
-
-@dataclass
-class StepResult:
-    """The next configuration, and what the step saw at the current one."""
-
-    q: np.ndarray
-    x: np.ndarray
-    sigma_min: float
-    damped: bool
-
-
-class Tracker:
-    """The IK step of eq. (2) with dead-beat tracking and singularity handling."""
-
-    def __init__(self, robot: Robot, singular_threshold: float = 1e-2, corrections: int = 1) -> None:
-        self.robot, self.threshold, self.corrections = robot, singular_threshold, corrections
-        self.tol = 1e-11
-
-    def pinv(self, J: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, bool]:
-        """(J^+, row-space basis V (n x m), smallest singular value, damped?)."""
-        U, s, Vt = np.linalg.svd(J, full_matrices=False)
-        smin = float(s[-1])
-        damped = smin < self.threshold
-        inv = s / (s**2 + self.threshold**2) if damped else 1.0 / s
-        return (Vt.T * inv) @ U.T, Vt.T, smin, damped
-
-    def step(self, q: np.ndarray, x_next: np.ndarray, dq0: np.ndarray | None = None) -> StepResult:
-        """One IK step from ``q`` to the configuration that reaches ``x_next``."""
-        robot = self.robot
-        placement, J = robot.kinematics(q)
-        x = robot.task_vector(placement)
-        Jp, V, smin, damped = self.pinv(J)
-        dq = Jp @ robot.task_error(placement, x_next)
-        if dq0 is not None:
-            dq += dq0 - (Jp @ (J @ dq0) if damped else V @ (V.T @ dq0))
-        q1 = q + dq
-        for _ in range(self.corrections):
-            placement, J = robot.kinematics(q1)
-            e = robot.task_error(placement, x_next)
-            if np.max(np.abs(e)) < self.tol:
-                break
-            q1 = q1 + self.pinv(J)[0] @ e
-        return StepResult(q1, x, smin, damped)
 
 
 def run_tracking(

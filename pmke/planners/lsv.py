@@ -34,5 +34,5 @@ class LSV:
         self.dt, self.singular_threshold, self.corrections = dt, singular_threshold, corrections
 
     def plan(self, robot: Robot, path: TimedPath, q_init: np.ndarray) -> Motion:
-        tracker = Tracker(robot, self.singular_threshold, self.corrections)
+        tracker = Tracker(robot, self.singular_threshold, self.corrections, dt=self.dt)
         return run_tracking(robot, path, np.asarray(q_init, float), self.dt, tracker)

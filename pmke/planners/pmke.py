@@ -22,7 +22,7 @@ import time
 from typing import ClassVar
 
 import numpy as np
-from scipy.optimize import minimize
+from scipy.optimize import Bounds, minimize
 
 from ..exceptions import ConfigError
 from ..motion import Motion
@@ -82,7 +82,7 @@ class PMKE:
             raise ConfigError(f"planner pmke: {robot.name} has no redundancy for a {robot.task} task "
                               f"({robot.nv} joints, {robot.m} task rows); use planner lsv")
         state = _Predictor(self, robot, path)
-        tracker = Tracker(robot, self.singular_threshold, self.corrections)
+        tracker = Tracker(robot, self.singular_threshold, self.corrections, dt=self.dt)
         motion = run_tracking(robot, path, np.asarray(q_init, float), self.dt, tracker, state.secondary)
         motion.info = state.info()
         return motion
@@ -129,8 +129,8 @@ class _Predictor:
         problem = WindowProblem(robot, q, targets, cfg.prediction_step)
         z0 = self._warm_start(q, times[1:], targets)
         res = minimize(
-            problem.cost, z0, jac=True, method="SLSQP",
-            constraints=[{"type": "eq", "fun": problem.constraints, "jac": problem.constraints_jacobian}],
+            problem.cost, z0, jac=True, method="SLSQP", bounds=Bounds(*problem.bounds()),
+            constraints=self._constraints(problem),
             options={"maxiter": cfg.max_iterations, "ftol": 1e-10},
         )
         feasible = np.all(np.isfinite(res.x)) and np.max(np.abs(problem.constraints(res.x))) < 1e-6
@@ -142,6 +142,15 @@ class _Predictor:
             self.failed += 1
             self.messages.append(f"t0 = {t0:.2f} s: {res.message}")
         self.times_ms.append((time.perf_counter() - start) * 1e3)
+
+    @staticmethod
+    def _constraints(problem: WindowProblem) -> list[dict]:
+        cons = [{"type": "eq", "fun": problem.constraints, "jac": problem.constraints_jacobian}]
+        speed = problem.speed_constraints()
+        if speed is not None:
+            G, b = speed
+            cons.append({"type": "ineq", "fun": lambda z: G @ z + b, "jac": lambda z: G})
+        return cons
 
     def _warm_start(self, q: np.ndarray, times: np.ndarray, targets: np.ndarray) -> np.ndarray:
         """Previous prediction at the new sample times, projected onto the path."""

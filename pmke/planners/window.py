@@ -83,6 +83,31 @@ class WindowProblem:
             jac[k * m : (k + 1) * m, k * self.n : (k + 1) * self.n] = block
         self._ckey, self._c, self._jac = key, c, jac
 
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Joint position limits on every unknown (rad or m; inf for continuous joints)."""
+        return np.tile(self.robot.lower, self.h), np.tile(self.robot.upper, self.h)
+
+    def speed_constraints(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Linear inequalities ``G z + b >= 0`` keeping |q_k - q_{k-1}| / dT under the speed limits.
+
+        None when no joint has a finite velocity limit.
+        """
+        vmax = self.robot.velocity_limit
+        rows = np.flatnonzero(np.isfinite(vmax))
+        if rows.size == 0:
+            return None
+        G, b = [], []
+        for k in range(self.h):  # difference q_{k+1} - q_k; q_0 is fixed
+            D = np.zeros((rows.size, self.h * self.n))
+            D[np.arange(rows.size), k * self.n + rows] = 1.0
+            if k > 0:
+                D[np.arange(rows.size), (k - 1) * self.n + rows] = -1.0
+            offset = -self.q0[rows] if k == 0 else np.zeros(rows.size)  # difference = D z + offset
+            room = vmax[rows] * self.dT
+            G += [-D, D]
+            b += [room - offset, room + offset]
+        return np.vstack(G), np.concatenate(b)
+
     def constraints(self, z: np.ndarray) -> np.ndarray:
         """Task errors at the h samples, stacked (h m,)."""
         self._kinematics(z)

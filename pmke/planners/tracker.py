@@ -1,0 +1,116 @@
+"""The IK step of eq. (2), shared by every planner, with joint limits.
+
+One step from q_i to q_{i+1}:
+
+    dq = J^+ (x_ref(t_{i+1}) - x(q_i)) + (I - J^+ J) dq0
+
+The first term is the feed-forward motion plus feedback on the task error with
+gain 1/dt (dead-beat: the linearised error vanishes at the next sample);
+``dq0 = qd0 dt`` is the secondary task (zero for LSV). ``corrections``
+Gauss-Newton steps ``q += J^+ e`` then remove the second-order remainder, so
+tracking is exact to ~1e-10 m.
+
+Singularities: where the smallest singular value of J falls below
+``singular_threshold`` the step uses damped least squares, damping equal to the
+threshold, and the step reports it.
+
+Joint limits (clamped pseudoinverse, in the spirit of saturation in the null
+space): each step's dq must keep q inside [lower, upper] (rad or m) and |dq|
+below velocity_limit dt. A joint that would leave its box is clamped at the
+bound and taken out of J; the task and the secondary term are re-solved with
+the remaining joints, until no joint violates. When too few joints remain free
+the task is tracked as well as the free joints allow, and the error shows in
+the tracking metric.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..robot import Robot
+
+
+@dataclass
+class StepResult:
+    """The next configuration, and what the step saw at the current one."""
+
+    q: np.ndarray
+    x: np.ndarray
+    sigma_min: float
+    damped: bool
+
+
+class Tracker:
+    """The IK step of eq. (2) with dead-beat tracking, singularity handling and limits.
+
+    Args:
+        robot: the arm (its lower/upper/velocity_limit are enforced).
+        singular_threshold: sigma_min below which steps are damped.
+        corrections: Gauss-Newton corrections per step.
+        dt: IK step, s (for the velocity limits; None: no velocity limit).
+    """
+
+    def __init__(self, robot: Robot, singular_threshold: float = 1e-2, corrections: int = 1,
+                 dt: float | None = None) -> None:
+        self.robot, self.threshold, self.corrections = robot, singular_threshold, corrections
+        self.tol = 1e-11
+        self.lower, self.upper = robot.lower, robot.upper
+        self.max_step = robot.velocity_limit * dt if dt else np.full(robot.nv, np.inf)
+
+    def pinv(self, J: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, bool]:
+        """(J^+, row-space basis V (n x m), smallest singular value, damped?)."""
+        U, s, Vt = np.linalg.svd(J, full_matrices=False)
+        smin = float(s[-1]) if len(s) else 0.0
+        damped = smin < self.threshold
+        inv = s / (s**2 + self.threshold**2) if damped else 1.0 / s
+        return (Vt.T * inv) @ U.T, Vt.T, smin, damped
+
+    def step_bounds(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Box on dq from the position and velocity limits (always contains 0)."""
+        lo = np.minimum(np.maximum(self.lower - q, -self.max_step), 0.0)
+        hi = np.maximum(np.minimum(self.upper - q, self.max_step), 0.0)
+        return lo, hi
+
+    def solve(self, J: np.ndarray, e: np.ndarray, dq0: np.ndarray | None,
+              lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, float, bool]:
+        """dq = J^+ e + (I - J^+ J) dq0 inside [lo, hi]: (dq, sigma_min of J, damped?)."""
+        n = J.shape[1]
+        free = np.ones(n, bool)
+        dq = np.zeros(n)
+        smin_full, damped_full = None, False
+        for _ in range(n + 1):
+            Jf = J[:, free]
+            Jp, V, smin, damped = self.pinv(Jf)
+            if smin_full is None:
+                smin_full, damped_full = smin, damped
+            step = Jp @ (e - J[:, ~free] @ dq[~free])
+            if dq0 is not None:
+                d0 = dq0[free]
+                step += d0 - (Jp @ (Jf @ d0) if damped else V @ (V.T @ d0))
+            dq[free] = step
+            over = np.where(free, np.maximum(dq - hi, lo - dq), 0.0)
+            j = int(np.argmax(over))
+            if over[j] <= 0.0:
+                break
+            dq[j] = min(max(dq[j], lo[j]), hi[j])
+            free[j] = False
+            if not free.any():
+                break
+        return np.clip(dq, lo, hi), smin_full, damped_full
+
+    def step(self, q: np.ndarray, x_next: np.ndarray, dq0: np.ndarray | None = None) -> StepResult:
+        """One IK step from ``q`` to the configuration that reaches ``x_next``."""
+        robot = self.robot
+        placement, J = robot.kinematics(q)
+        x = robot.task_vector(placement)
+        lo, hi = self.step_bounds(q)
+        dq, smin, damped = self.solve(J, robot.task_error(placement, x_next), dq0, lo, hi)
+        for _ in range(self.corrections):
+            placement, J = robot.kinematics(q + dq)
+            e = robot.task_error(placement, x_next)
+            if np.max(np.abs(e)) < self.tol:
+                break
+            dq = dq + self.solve(J, e, None, lo - dq, hi - dq)[0]
+        return StepResult(q + dq, x, smin, damped)
