@@ -15,7 +15,7 @@ from pathlib import Path
 from .api import plan
 from .config import load_config
 from .exceptions import ConfigError
-from .planners import check_name
+from .planners import check_name, unsupported
 from .result import Result, write_folder
 
 REFERENCE = "pmke"
@@ -55,9 +55,15 @@ def run_compare(
     rows, results = [], {}
     total, done = len(loaded) * len(planners), 0
     for cfg in loaded:
-        per: dict[str, Result] = {}
+        per: dict[str, Result | str] = {}
         for name in planners:
             done += 1
+            reason = unsupported(name, cfg.robot)
+            if reason:
+                per[name] = reason
+                if progress:
+                    progress(f"[{done}/{total}] {cfg.name}: {name} skipped: {reason}")
+                continue
             if progress:
                 progress(f"[{done}/{total}] {cfg.name}: {name} ...")
             per[name] = plan(cfg, name)
@@ -71,15 +77,19 @@ def run_compare(
     return table
 
 
-def _row(name: str, per: dict[str, Result]) -> dict:
-    ref = REFERENCE if REFERENCE in per else next(iter(per))
-    e_ref = per[ref].metrics["kinetic_energy_integral"]
-    row = {"config": name, "planners": {}}
+def _row(name: str, per: dict[str, Result | str]) -> dict:
+    ran = [p for p, r in per.items() if isinstance(r, Result)]
+    ref = REFERENCE if REFERENCE in ran else (ran[0] if ran else None)
+    e_ref = per[ref].metrics["kinetic_energy_integral"] if ref else None
+    row = {"config": name, "reference": ref, "planners": {}}
     for pname, r in per.items():
+        if not isinstance(r, Result):
+            row["planners"][pname] = {"skipped": r}
+            continue
         e = r.metrics["kinetic_energy_integral"]
         row["planners"][pname] = {
             "kinetic_energy_integral": e,
-            "relative_to_reference_percent": 100.0 * (e - e_ref) / e_ref if e_ref > 0 else None,
+            "relative_to_reference_percent": 100.0 * (e - e_ref) / e_ref if e_ref else None,
             "singular": bool(r.motion.singular),
             "singular_time": r.motion.singular_time,
             "max_tracking_error": r.metrics["max_tracking_error"],
@@ -87,6 +97,13 @@ def _row(name: str, per: dict[str, Result]) -> dict:
             **({k: r.motion.info[k] for k in ("updates", "failed_updates") if k in r.motion.info}),
         }
     return row
+
+
+def _cell(d: dict, is_reference: bool) -> str:
+    if "skipped" in d:
+        return "n/a"
+    rel = "" if is_reference else f" ({d['relative_to_reference_percent']:+.1f} %)"
+    return f"{d['kinetic_energy_integral']:.3e}{rel}"
 
 
 def format_table(table: dict, markdown: bool = False) -> str:
@@ -98,11 +115,10 @@ def format_table(table: dict, markdown: bool = False) -> str:
     for row in table["rows"]:
         cells = [row["config"]]
         for p in order:
-            d = row["planners"][p]
-            rel = "" if p == ref else f" ({d['relative_to_reference_percent']:+.1f} %)"
-            cells.append(f"{d['kinetic_energy_integral']:.3e}{rel}")
-        cells.append(f"{row['planners'][ref]['wall_time']:.3f}")
-        sing = [f"{p} at {d['singular_time']:.2f} s" for p, d in row["planners"].items() if d["singular"]]
+            cells.append(_cell(row["planners"][p], p == row["reference"]))
+        own = row["planners"][ref]
+        cells.append(f"{own['wall_time']:.3f}" if "skipped" not in own else "-")
+        sing = [f"{p} at {d['singular_time']:.2f} s" for p, d in row["planners"].items() if d.get("singular")]
         cells.append(", ".join(sing) or "none")
         body.append(cells)
     if markdown:
@@ -113,16 +129,17 @@ def format_table(table: dict, markdown: bool = False) -> str:
     return "\n".join([fmt.format(*head), fmt.format(*["-" * w for w in widths])] + [fmt.format(*c) for c in body])
 
 
-def write_compare(out: str | Path, table: dict, results: dict[str, dict[str, Result]]) -> None:
+def write_compare(out: str | Path, table: dict, results: dict[str, dict[str, Result | str]]) -> None:
     """compare.json, compare.md and every run's result folder under ``out``."""
     out = Path(out)
     md = "# Kinetic-energy integral per planner (paper Table 5 layout)\n\n" + format_table(table, markdown=True)
     write_folder(out, {"compare.json": table}, texts={"compare.md": md})
-    for cfg_name, per in results.items():
+    ran = {c: {p: r for p, r in per.items() if isinstance(r, Result)} for c, per in results.items()}
+    for cfg_name, per in ran.items():
         for pname, r in per.items():
             r.save(out / cfg_name / pname)
     try:
         from viz.report import write_compare_artifacts
     except ImportError:  # viz not installed beside pmke
         return
-    write_compare_artifacts(out, table, results)
+    write_compare_artifacts(out, table, ran)

@@ -20,6 +20,7 @@ from . import planners
 from .exceptions import ConfigError, PmkeError
 from .paths import TimedPath, build_geometry
 from .planners.base import whole_multiple
+from .reach import check_reachable
 from .robot import TASK_ROWS, Robot, load_robot
 from .schema import Field, positive, validate_section
 
@@ -109,6 +110,10 @@ def config_from_dict(raw: Any, base: Path | None = None, source: Path | None = N
     q_init = _q_init(rsec, robot)
     rsec["q_init"] = q_init.tolist()
     path = _path(psec, robot, q_init)
+    check_reachable(robot, path, q_init, plsec["dt"])
+    reason = planners.unsupported(plsec["name"], robot)
+    if reason:
+        raise ConfigError(f"planner.name: {reason}")
     data = {"robot": rsec, "path": psec, "planner": plsec, "steps": n_steps}
     return Config(robot, path, q_init, plsec, data, source)
 

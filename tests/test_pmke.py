@@ -80,11 +80,14 @@ def test_result_json_has_the_pmke_fields():
 
 
 def test_pmke_refuses_a_task_without_redundancy():
-    cfg = pmke.config_from_dict({
+    raw = {
         "robot": {"name": "ur5", "task": "pose", "q_init": [0.0, -1.3, 1.6, -1.87, -1.57, 0.0]},
         "path": {"type": "line", "direction": [1.0, 0, 0], "length": 0.05},
         "planner": {"name": "pmke"},
-    })
+    }
     with pytest.raises(pmke.ConfigError, match="no redundancy"):
-        pmke.plan(cfg)
-    assert pmke.plan(cfg, "lsv").max_tracking_error < 1e-5
+        pmke.config_from_dict(raw)
+    cfg = pmke.config_from_dict(dict(raw, planner={"name": "lsv"}))
+    with pytest.raises(pmke.ConfigError, match="no redundancy"):
+        pmke.plan(cfg, "pmke")
+    assert pmke.plan(cfg).max_tracking_error < 1e-5

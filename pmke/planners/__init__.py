@@ -5,10 +5,11 @@ from __future__ import annotations
 from ..exceptions import ConfigError
 from ..schema import Field
 from .base import COMMON_FIELDS, Planner, Tracker, run_tracking
+from .global_opt import GlobalOptimum
 from .lsv import LSV
 from .pmke import PMKE
 
-PLANNERS: dict[str, type] = {"lsv": LSV, "pmke": PMKE}
+PLANNERS: dict[str, type] = {"lsv": LSV, "pmke": PMKE, "global": GlobalOptimum}
 
 
 def register(cls: type) -> type:
@@ -35,10 +36,17 @@ def check_name(name: str) -> type:
     return PLANNERS[name]
 
 
+def unsupported(name: str, robot) -> str | None:
+    """Why planner ``name`` cannot run on ``robot`` (its task included), or None."""
+    cls = check_name(name)
+    return cls.supports(robot) if hasattr(cls, "supports") else None
+
+
 def make_planner(name: str, params: dict) -> Planner:
     """An instance of the planner ``name`` configured from the ``planner`` section."""
     cls = check_name(name)
     return cls(**{k: v for k, v in params.items() if k != "name"})
 
 
-__all__ = ["PLANNERS", "Planner", "Tracker", "run_tracking", "make_planner", "planner_fields", "register"]
+__all__ = ["PLANNERS", "Planner", "Tracker", "run_tracking", "make_planner", "planner_fields", "register",
+           "unsupported"]

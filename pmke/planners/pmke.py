@@ -77,10 +77,18 @@ class PMKE:
         if params["horizon"] < 1:
             raise ConfigError("planner.horizon: must be >= 1")
 
-    def plan(self, robot: Robot, path: TimedPath, q_init: np.ndarray) -> Motion:
+    @staticmethod
+    def supports(robot: Robot) -> str | None:
+        """Why PMKE cannot run on this robot and task, or None: it needs redundancy."""
         if robot.nv <= robot.m:
-            raise ConfigError(f"planner pmke: {robot.name} has no redundancy for a {robot.task} task "
-                              f"({robot.nv} joints, {robot.m} task rows); use planner lsv")
+            return (f"planner pmke: {robot.name} has no redundancy for a {robot.task} task "
+                    f"({robot.nv} joints, {robot.m} task rows); use planner lsv")
+        return None
+
+    def plan(self, robot: Robot, path: TimedPath, q_init: np.ndarray) -> Motion:
+        reason = self.supports(robot)
+        if reason:
+            raise ConfigError(reason)
         state = _Predictor(self, robot, path)
         tracker = Tracker(robot, self.singular_threshold, self.corrections, dt=self.dt)
         motion = run_tracking(robot, path, np.asarray(q_init, float), self.dt, tracker, state.secondary)
