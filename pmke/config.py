@@ -48,6 +48,7 @@ PATH_FIELDS = {
     "relative": Field("bool", False),
 }
 
+MAX_STEPS = 1_000_000  # a run beyond this is a typo, not a plan
 _NEEDS = {"line": ("direction", "length"), "circle": (), "waypoints": ("points",)}
 
 
@@ -102,6 +103,8 @@ def config_from_dict(raw: Any, base: Path | None = None, source: Path | None = N
     psec = validate_section("path", raw.get("path"), PATH_FIELDS)
     plsec = validate_section("planner", raw.get("planner"), planners.planner_fields())
     planners.check_name(plsec["name"])
+    if psec["duration"] / plsec["dt"] > MAX_STEPS:
+        raise ConfigError(f"planner.dt: {plsec['dt']} s over {psec['duration']} s is more than {MAX_STEPS:,} IK steps")
     n_steps = whole_multiple(psec["duration"], plsec["dt"], "path.duration")
     for cls in planners.PLANNERS.values():
         if hasattr(cls, "check"):

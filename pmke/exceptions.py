@@ -8,7 +8,13 @@ it is reported in the result.
 
 
 class PmkeError(Exception):
-    """Base class of the errors a user can cause; the message names the culprit."""
+    """Base class of the errors a user can cause; the message names the culprit.
+
+    Messages are folded onto one line, since they often quote a parser's text.
+    """
+
+    def __init__(self, message: str = "") -> None:
+        super().__init__(" ".join(str(message).split()))
 
 
 class ConfigError(PmkeError):

@@ -2,19 +2,19 @@
 
 from __future__ import annotations
 
-from functools import lru_cache
+from functools import cache
 
 import numpy as np
 import pytest
+from conftest import ARMS, PAPER
 
 import pmke
-from conftest import ARMS, PAPER
 from pmke.planners import unsupported
 
 CONFIGS = sorted(ARMS.glob("*.yaml")) + sorted(PAPER.glob("*.yaml"))
 
 
-@lru_cache(maxsize=None)
+@cache
 def planned(path, planner):
     return pmke.plan(pmke.load_config(path), planner)
 

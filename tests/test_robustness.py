@@ -1,0 +1,129 @@
+"""Property tests (hypothesis, bounded): random reachable paths never crash, never NaN, track,
+respect the limits and report singular runs; random garbage input always ends in one PmkeError line."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import yaml
+from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import strategies as st
+
+import pmke
+from conftest import URDF
+
+BOUNDED = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
+
+planner_params = st.fixed_dictionaries({
+    "horizon": st.integers(1, 3),
+    "prediction_step": st.sampled_from([0.5, 1.0, 1.5]),
+    "update_interval": st.sampled_from([0.1, 0.25, 0.5]),
+})
+
+
+def _check(cfg: pmke.Config, planner: str) -> None:
+    r = pmke.plan(cfg, planner)
+    m = r.motion
+    for arr in (m.q, m.qd, m.x, m.sigma_min, r.series["energy_integral"]):
+        assert np.all(np.isfinite(arr))
+    assert r.metrics["max_limit_violation"] == 0.0
+    if m.singular:
+        assert m.singular_time is not None and 0 <= m.singular_time <= cfg.path.duration
+    else:
+        assert r.max_tracking_error < 1e-5
+    assert r.motion.info.get("failed_updates", 0) <= r.motion.info.get("updates", 0)
+
+
+def _config(raw: dict) -> pmke.Config:
+    try:
+        return pmke.config_from_dict(raw)
+    except pmke.PathError as exc:  # an unreachable random path is not a planner failure
+        assume("reach" not in str(exc))
+        raise
+
+
+@BOUNDED
+@given(
+    q2=st.floats(0.3, 1.8), q3=st.floats(-2.2, -0.3), angle=st.floats(0, 2 * math.pi),
+    length=st.floats(0.02, 0.25), circle=st.booleans(), clockwise=st.booleans(),
+    duration=st.sampled_from([3.0, 5.0]), params=planner_params, planner=st.sampled_from(["lsv", "pmke"]),
+)
+def test_random_paths_on_the_paper_arm(q2, q3, angle, length, circle, clockwise, duration, params, planner):
+    u = [math.cos(angle), math.sin(angle)]
+    path = ({"type": "circle", "radius": length / 3, "center_direction": u, "clockwise": clockwise}
+            if circle else {"type": "line", "direction": u, "length": length})
+    raw = {"robot": {"urdf": str(URDF), "task": "xy", "q_init": [0.0, q2, q3]},
+           "path": {**path, "duration": duration}, "planner": {"name": planner, **params}}
+    _check(_config(raw), planner)
+
+
+@BOUNDED
+@given(
+    dq=st.lists(st.floats(-0.3, 0.3), min_size=7, max_size=7), direction=st.lists(st.floats(-1, 1), min_size=3,
+                                                                                   max_size=3),
+    length=st.floats(0.03, 0.3), circle=st.booleans(), params=planner_params,
+    planner=st.sampled_from(["lsv", "pmke"]),
+)
+def test_random_paths_on_panda(dq, direction, length, circle, params, planner):
+    assume(np.linalg.norm(direction) > 0.2)
+    q0 = np.array([0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5707, 0.785398]) + dq
+    n = np.cross(direction, [0.0, 0.0, 1.0]) if abs(direction[2]) < 0.9 else np.cross(direction, [1.0, 0, 0])
+    path = ({"type": "circle", "radius": length / 3, "center_direction": direction, "normal": n.tolist()}
+            if circle else {"type": "line", "direction": direction, "length": length})
+    raw = {"robot": {"name": "panda", "task": "xyz", "q_init": q0.tolist()},
+           "path": {**path, "duration": 3.0}, "planner": {"name": planner, **params}}
+    _check(_config(raw), planner)
+
+
+json_values = st.recursive(
+    st.none() | st.booleans() | st.integers(-5, 5) | st.floats(allow_nan=True, allow_infinity=True)
+    | st.text(max_size=8),
+    lambda children: st.lists(children, max_size=4) | st.dictionaries(st.text(max_size=8), children, max_size=4),
+    max_leaves=12,
+)
+VALID = yaml.safe_load((URDF.parents[1] / "configs" / "paper" / "sim1.yaml").read_text())
+VALID["robot"]["urdf"] = str(URDF)
+KEYS = [(s, k) for s in ("robot", "path", "planner") for k in VALID[s]] + [("planner", "horizon"), ("path", "radius")]
+
+
+def _one_line_error(fn) -> None:
+    try:
+        fn()
+    except pmke.PmkeError as exc:
+        msg = str(exc)
+        assert msg and "\n" not in msg
+    # anything else propagates and fails the test
+
+
+@settings(max_examples=150, deadline=None, derandomize=True)
+@given(key=st.sampled_from(KEYS), value=json_values)
+def test_garbage_values_give_one_line_errors(key, value):
+    raw = yaml.safe_load(yaml.safe_dump(VALID))
+    raw[key[0]][key[1]] = value
+    _one_line_error(lambda: pmke.config_from_dict(raw))
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(doc=json_values)
+def test_garbage_documents_give_one_line_errors(doc):
+    _one_line_error(lambda: pmke.config_from_dict(doc))
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(text=st.text(max_size=60))
+def test_garbage_yaml_text_gives_one_line_errors(tmp_path_factory, text):
+    path = tmp_path_factory.mktemp("g") / "c.yaml"
+    path.write_text(text)
+    _one_line_error(lambda: pmke.load_config(path))
+
+
+URDF_TEXT = URDF.read_text()
+
+
+@settings(max_examples=60, deadline=None, derandomize=True)
+@given(start=st.integers(0, len(URDF_TEXT)), width=st.integers(1, 400), junk=st.text(max_size=20))
+def test_mangled_urdf_gives_one_line_errors(tmp_path_factory, start, width, junk):
+    path = tmp_path_factory.mktemp("u") / "arm.urdf"
+    path.write_text(URDF_TEXT[:start] + junk + URDF_TEXT[start + width:])
+    _one_line_error(lambda: pmke.load_robot(str(path), task="xy"))
