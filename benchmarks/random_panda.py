@@ -60,7 +60,8 @@ def main(n: int = 100, seed: int = 1) -> None:
     med = statistics.median
     print(f"random Panda xyz paths: {n} (seed {seed})")
     print(f"  PMKE below LSV on {wins} of {n}  [goal: at least 95 of 100]")
-    print(f"  median saving {100 * med(savings):.1f} %  (min {100 * min(savings):.1f} %, max {100 * max(savings):.1f} %)")
+    lo, hi = 100 * min(savings), 100 * max(savings)
+    print(f"  median saving {100 * med(savings):.1f} %  (min {lo:.1f} %, max {hi:.1f} %)")
     print(f"  runs with a limit violation, a failed window or tracking > 1e-5 m: {len(bad)} {bad[:10]}")
     print(f"  median run time: PMKE {med(t_pmke):.3f} s, LSV {med(t_lsv):.3f} s, ratio {med(t_pmke) / med(t_lsv):.2f}")
 
