@@ -51,7 +51,7 @@ class PMKE:
         "prediction_step": Field("float", 1.0, positive),
         "horizon": Field("int", 2, at_least_one),
         "update_interval": Field("float", 0.5, positive),
-        "max_iterations": Field("int", 100, at_least_one),
+        "max_iterations": Field("int", 200, at_least_one),
     }
 
     def __init__(
@@ -60,7 +60,7 @@ class PMKE:
         prediction_step: float = 1.0,
         horizon: int = 2,
         update_interval: float = 0.5,
-        max_iterations: int = 100,
+        max_iterations: int = 200,
         singular_threshold: float = 1e-2,
         corrections: int = 1,
         **_: object,
