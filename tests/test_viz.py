@@ -1,0 +1,272 @@
+"""Plots, replay pages and the viz commands, on real result folders."""
+
+from __future__ import annotations
+
+import json
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import urllib.request
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import ROOT, result
+
+from pmke.cli import main
+from pmke.compare import run_compare
+from viz.plots import make_figures
+from viz.replay import build_replay
+from viz.runs import load_runs
+from viz.scene import arm_geometry
+from viz.window import page_commands
+
+
+@pytest.fixture(scope="session")
+def folders(tmp_path_factory) -> dict[str, Path]:
+    """Saved result folders: sim1 and sim3 (LSV singular) for both planners, and a Panda run."""
+    base = tmp_path_factory.mktemp("results")
+    out = {}
+    for sim in ("sim1", "sim3"):
+        for planner in ("pmke", "lsv"):
+            out[f"{sim}/{planner}"] = result(sim, planner).save(base / sim / planner)
+    out["panda"] = result("panda_line", "pmke").save(base / "panda" / "pmke")
+    return out
+
+
+@pytest.fixture(scope="session")
+def sim1_runs(folders):
+    return load_runs([folders["sim1/pmke"], folders["sim1/lsv"]])
+
+
+@pytest.fixture(scope="session")
+def panda_page(folders) -> str:
+    return build_replay(load_runs([folders["panda"]]), ghosts=3).html()
+
+
+def _legend(ax) -> list[str]:
+    return [t.get_text() for t in ax.get_legend().get_texts()]
+
+
+# ---- plots ------------------------------------------------------------------
+@pytest.mark.parametrize("name,unit", [("energy_integral", "[J s]"), ("spectral_radius", "[kg m²]"),
+                                       ("sigma_min", "[m]")])
+def test_time_series_have_one_line_per_planner(sim1_runs, name, unit):
+    ax = make_figures(sim1_runs)[name].axes[0]
+    assert len(ax.get_lines()) == 2
+    assert [line.get_label() for line in ax.get_lines()] == ["pmke", "lsv"]
+    assert {"pmke", "lsv"} <= set(_legend(ax))
+    assert ax.get_xlabel() == "time [s]" and unit in ax.get_ylabel()
+    assert ax.get_lines()[0].get_color() != ax.get_lines()[1].get_color()
+
+
+def test_energy_lines_are_the_running_integrals(sim1_runs):
+    ax = make_figures(sim1_runs)["energy_integral"].axes[0]
+    for line, run in zip(ax.get_lines(), sim1_runs, strict=True):
+        assert np.allclose(line.get_ydata(), run.arrays["energy_integral"])
+        assert line.get_ydata()[-1] == pytest.approx(run.meta["kinetic_energy_integral"], rel=0.02)
+
+
+def test_joints_figure_has_a_column_per_planner_and_a_line_per_joint(sim1_runs):
+    fig = make_figures(sim1_runs)["joints"]
+    assert len(fig.axes) == 4  # positions on top, speeds below; PMKE left, LSV right
+    names = [j.name for j in sim1_runs[0].robot.joints]
+    for ax in fig.axes:
+        assert len(ax.get_lines()) == 3
+    for c, run in enumerate(sim1_runs):
+        top, bottom = fig.axes[c], fig.axes[2 + c]
+        assert top.get_title() == run.label
+        assert np.allclose(bottom.get_lines()[2].get_ydata(), run.arrays["qd"][:, 2])
+    assert [t.get_text() for t in fig.legends[0].get_texts()] == names  # one legend for all columns
+    assert fig.axes[0].get_ylabel() == "joint position [rad]"
+    assert fig.axes[2].get_ylabel() == "joint speed [rad/s]"
+
+
+def test_strobe_draws_the_arm_at_evenly_spaced_times(sim1_runs):
+    fig = make_figures(sim1_runs, strobes=7)["strobe"]
+    assert len(fig.axes) == 2
+    for ax, run in zip(fig.axes, sim1_runs, strict=True):
+        lines = ax.get_lines()
+        assert len(lines) == 7 + 2  # seven arm polylines, the trace and the reference path
+        first = lines[0].get_xydata()
+        assert np.allclose(first[0], [0, 0]) and len(first) == 4  # joint 1 at the origin, 3 links
+        assert np.allclose(first[-1], run.arrays["x"][0], atol=1e-9)  # ends at the end effector
+        assert ax.get_xlabel() == "x [m]"
+    assert fig.axes[0].get_ylabel() == "y [m]"
+
+
+def test_singular_run_is_marked_and_its_speed_spike_left_off_scale(folders):
+    runs = load_runs([folders["sim3/pmke"], folders["sim3/lsv"]])
+    figs = make_figures(runs)
+    energy = figs["energy_integral"].axes[0]
+    assert len(energy.get_lines()) == 2
+    assert any(t.startswith("lsv: singular at 6.4") for t in _legend(energy))
+    assert _legend(figs["joints"].axes[1]) == ["lsv: singular at 6.48 s"]
+    speeds = figs["joints"].axes[3]
+    assert speeds.get_ylim()[1] < np.abs(runs[1].arrays["qd"]).max()
+
+
+def test_panda_gets_seven_joint_lines_and_no_planar_strobe(folders):
+    figs = make_figures(load_runs([folders["panda"]]))
+    assert "strobe" not in figs
+    assert all(len(ax.get_lines()) == 7 for ax in figs["joints"].axes)
+
+
+def test_repeated_planners_are_labelled_by_folder(folders):
+    runs = load_runs([folders["sim1/pmke"], folders["sim3/pmke"]])
+    assert [r.label for r in runs] == ["pmke (sim1/pmke)", "pmke (sim3/pmke)"]
+    assert _legend(make_figures(runs)["energy_integral"].axes[0]) == [r.label for r in runs]
+
+
+def test_plot_command_writes_png_and_svg(folders, tmp_path, capsys):
+    out = tmp_path / "figs"
+    assert main(["plot", str(folders["sim1/pmke"]), str(folders["sim1/lsv"]), "--out", str(out)]) == 0
+    stems = ["energy_integral", "strobe", "joints", "spectral_radius", "sigma_min"]
+    assert sorted(p.name for p in out.iterdir()) == sorted(f"{s}.{e}" for s in stems for e in ("png", "svg"))
+    assert (out / "joints.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "<svg" in (out / "joints.svg").read_text()
+
+
+# ---- replay -----------------------------------------------------------------
+def _animations(page: str) -> list[dict]:
+    (cmd,) = [c for c in page_commands(page) if c["type"] == "set_animation"]
+    return cmd["animations"]
+
+
+def test_replay_animates_every_ik_step_in_real_time(sim1_runs):
+    replay = build_replay(sim1_runs)
+    n = len(sim1_runs[0].arrays["t"])
+    assert replay.frames == [n, n]
+    anims = _animations(replay.html())
+    for group in replay.groups:
+        mine = [a for a in anims if a["path"].startswith(group + "/robot/visuals/")]
+        assert len(mine) == arm_geometry(sim1_runs[0].robot).visual.ngeoms  # every URDF visual is animated
+        for a in mine:
+            assert a["clip"]["fps"] == pytest.approx(1 / sim1_runs[0].dt)  # 100 keyframes per second
+            assert [len(t["keys"]) for t in a["clip"]["tracks"]] == [n, n]  # position and quaternion
+            assert a["clip"]["tracks"][0]["keys"][-1]["time"] == n - 1
+
+
+def test_replay_stride_is_a_fixed_decimation(sim1_runs):
+    replay = build_replay(sim1_runs, ghosts=0, stride=4)
+    n = len(sim1_runs[0].arrays["t"])
+    assert replay.frames == [(n + 3) // 4] * 2
+    clip = _animations(replay.html())[0]["clip"]
+    assert clip["fps"] == pytest.approx(25.0) and len(clip["tracks"][0]["keys"]) == (n + 3) // 4
+
+
+def test_replay_draws_ghosts_path_and_trace_side_by_side(sim1_runs):
+    replay = build_replay(sim1_runs, ghosts=5)
+    objects = {c["path"]: c["object"] for c in page_commands(replay.html()) if c["type"] == "set_object"}
+    for group in replay.groups:
+        ghosts = {p.split("/ghosts/")[1].split("/")[0] for p in objects if p.startswith(group + "/ghosts/")}
+        assert ghosts == {str(k) for k in range(5)}
+        ghost_mats = [o["materials"][0] for p, o in objects.items() if p.startswith(group + "/ghosts/")]
+        arm_mats = [o["materials"][0] for p, o in objects.items() if p.startswith(group + "/robot/")]
+        assert all(m["transparent"] and m["opacity"] < 0.5 for m in ghost_mats)
+        assert all(m.get("opacity", 1.0) == 1.0 for m in arm_mats)
+        assert objects[group + "/path"]["object"]["type"] == "Points"
+        assert objects[group + "/trace"]["object"]["type"] == "Line"
+    assert replay.offsets[1][0] > 0.4  # the second arm stands to the right of the first
+
+
+def test_replay_page_is_self_contained(sim1_runs):
+    page = build_replay(sim1_runs).html()
+    assert not re.search(r"""(?:src|href)\s*=\s*["']?\s*(?:https?:)?//""", page, re.IGNORECASE)
+    assert "<link" not in page.lower()
+    fetched = re.findall(r"""fetch\(\s*["']([^"']{0,5})""", page)
+    assert fetched and set(fetched) == {"data:"}
+    assert 'id="pmke-legend"' in page and "pmke" in page and "lsv" in page
+
+
+def test_panda_replay_loads_its_link_meshes(panda_page):
+    objects = [c for c in page_commands(panda_page) if c["type"] == "set_object"]
+    dae = {c["path"].rsplit("/", 1)[1] for c in objects
+           if "/robot/visuals/" in c["path"] and c["object"]["object"]["type"] == "_meshfile_object"
+           and c["object"]["object"]["format"] == "dae"}
+    assert {f"panda_link{i}_0" for i in range(8)} | {"panda_hand_0"} <= dae
+    assert all(len(c["object"]["object"]["data"]) > 10_000 for c in objects if c["path"].endswith("link1_0")
+               and "/robot/" in c["path"])
+    stl = [c for c in objects if "/ghosts/" in c["path"] and c["object"]["geometries"]
+           and c["object"]["geometries"][0].get("format") == "stl"]
+    assert len(stl) == 3 * 8  # ghosts use the light collision meshes of links 1-7 and the hand
+
+
+# ---- compare ----------------------------------------------------------------
+def test_compare_writes_figures_replays_and_an_index(tmp_path):
+    out = tmp_path / "cmp"
+    run_compare([ROOT / "configs" / "paper" / "sim1.yaml"], ["lsv", "pmke"], out, progress=None)
+    index = (out / "index.html").read_text()
+    assert index.count("<tr>") == 2 and "<th>config</th>" in index and "<td>sim1</td>" in index
+    links = re.findall(r'(?:href|src)="([^"]+)"', index)
+    assert "compare.md" in links and "sim1/replay.html" in links and "sim1/figures/joints.png" in links
+    assert all((out / link).is_file() for link in links)
+    paths = [a["path"] for a in _animations((out / "sim1" / "replay.html").read_text())]
+    assert any("/run0_pmke/" in p for p in paths) and any("/run1_lsv/" in p for p in paths)
+
+
+# ---- command line -----------------------------------------------------------
+def _pmke(*args: str, timeout: float = 120) -> subprocess.CompletedProcess:
+    # Run from the repository so that `-m pmke` imports the code under test.
+    return subprocess.run([sys.executable, "-m", "pmke", *args], capture_output=True, text=True, cwd=ROOT,
+                          timeout=timeout)
+
+
+@pytest.mark.parametrize("command", ["replay", "plot"])
+def test_bad_result_folders_give_one_line_and_status_2(tmp_path, command):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    target = tmp_path / "out"
+    extra = ["--html", str(target)] if command == "replay" else ["--out", str(target)]
+    for folder, message in [(tmp_path / "nope", "no such result folder"), (empty, "no result.json")]:
+        proc = _pmke(command, str(folder), *extra)
+        assert proc.returncode == 2
+        assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
+        assert message in proc.stderr and str(folder) in proc.stderr
+        assert not target.exists() and sorted(p.name for p in tmp_path.iterdir()) == ["empty"]
+
+
+def test_unusable_inputs_and_outputs_are_one_line_errors(folders, tmp_path, capsys):
+    moved = tmp_path / "moved"
+    shutil.copytree(folders["sim1/pmke"], moved)
+    meta = json.loads((moved / "result.json").read_text())
+    meta["config"]["robot"]["urdf"] = str(tmp_path / "gone.urdf")
+    (moved / "result.json").write_text(json.dumps(meta))
+    cases = [(["plot", str(moved), "--out", str(tmp_path / "o")], "gone.urdf: no such URDF file"),
+             (["replay", str(folders["sim1/pmke"]), "--html", str(tmp_path)], "exists and is a folder"),
+             (["plot", str(folders["sim1/pmke"]), "--out", str(moved / "result.json")], "exists and is a file")]
+    for argv, message in cases:
+        assert main(argv) == 2
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == 1 and message in err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["moved"]
+
+
+def test_replay_command_writes_the_page(folders, tmp_path):
+    page = tmp_path / "r.html"
+    proc = _pmke("replay", str(folders["sim1/pmke"]), str(folders["sim1/lsv"]), "--html", str(page), "--ghosts", "3")
+    assert proc.returncode == 0, proc.stderr
+    assert "wrote" in proc.stdout and page.stat().st_size > 500_000
+    assert [p.name for p in tmp_path.iterdir()] == ["r.html"]  # no temporary file left behind
+
+
+def test_serve_prints_a_local_address_that_answers(folders):
+    proc = subprocess.Popen([sys.executable, "-m", "pmke", "replay", str(folders["sim1/pmke"]), "--serve"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    try:
+        url = None
+        for line in proc.stdout:
+            if line.startswith("replay served at "):
+                url = line.split()[3]
+                break
+        assert url and url.startswith("http://127.0.0.1:")
+        with urllib.request.urlopen(url, timeout=10) as reply:
+            assert reply.status == 200 and b"MeshCat" in reply.read()
+    finally:
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=30)
+    assert proc.returncode == 0
+    with pytest.raises(OSError):  # meshcat's server went down with the command
+        urllib.request.urlopen(url, timeout=5)

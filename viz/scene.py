@@ -1,0 +1,87 @@
+"""The arm as geometry: Pinocchio visual models for meshcat, skeleton points for 2D drawings."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import numpy as np
+import pinocchio as pin
+
+import pmke
+from pmke.exceptions import RobotError
+
+
+@dataclass(frozen=True)
+class ArmGeometry:
+    """A kinematic model matching ``robot.model`` and the geometry drawn on it.
+
+    ``visual`` is the URDF's visual model (primitives or .dae/.stl meshes); ``ghost``
+    is what the stroboscopic copies are drawn with: the collision model when the URDF
+    has one (its meshes are far lighter, and a see-through copy needs no detail),
+    else the visual model; parts fixed to the world (the base) are left out.
+    """
+
+    model: pin.Model
+    visual: pin.GeometryModel
+    ghost: pin.GeometryModel
+
+
+@lru_cache(maxsize=8)
+def arm_geometry(robot: pmke.Robot) -> ArmGeometry:
+    """Build the visual and collision models of ``robot`` from its URDF.
+
+    Geometry is attached to the *full* URDF model, then model and geometry are reduced
+    together (``pin.buildReducedModel``) by the joints that :func:`pmke.load_robot`
+    locked (e.g. Panda's fingers), at the same neutral reference configuration.
+    """
+    if robot.urdf is None:
+        raise RobotError(f"{robot.name}: no URDF to draw the arm from")
+    urdf, dirs = str(robot.urdf), list(robot.package_dirs)
+    try:
+        full = pin.buildModelFromUrdf(urdf)
+        visual = pin.buildGeomFromUrdf(full, urdf, pin.GeometryType.VISUAL, package_dirs=dirs)
+        collision = pin.buildGeomFromUrdf(full, urdf, pin.GeometryType.COLLISION, package_dirs=dirs)
+    except Exception as exc:  # Pinocchio raises bare RuntimeErrors (missing mesh, bad package://)
+        raise RobotError(f"{urdf}: cannot load the geometry: {str(exc).splitlines()[0]}") from None
+    locked = [full.getJointId(n) for n in list(full.names)[1:] if not robot.model.existJointName(n)]
+    model = full
+    if locked:
+        model, (visual, collision) = pin.buildReducedModel(full, [visual, collision], locked, pin.neutral(full))
+    if list(model.names) != list(robot.model.names):
+        raise RobotError(f"{urdf}: the reduced model does not match {robot.name}'s joints")
+    ghost = collision if collision.ngeoms else visual.copy()
+    for g in list(ghost.geometryObjects):
+        if g.parentJoint == 0:  # fixed to the world: every copy would stack on the arm's own base
+            ghost.removeGeometryObject(g.name)
+    for g in ghost.geometryObjects:
+        g.overrideMaterial = True  # so that the ghost colour also tints .dae meshes
+    return ArmGeometry(model, visual, ghost)
+
+
+def skeleton(robot: pmke.Robot, q: np.ndarray) -> np.ndarray:
+    """World positions (k x 3) of the world origin, each joint origin and the end effector.
+
+    Consecutive duplicates (a first joint at the origin) are dropped, so the points are
+    the corners of the arm's link polyline.
+    """
+    model, data = robot.model, robot.data
+    pin.forwardKinematics(model, data, robot.to_pin(np.asarray(q, float)))
+    pin.updateFramePlacement(model, data, robot.frame_id)
+    pts = np.array([data.oMi[j].translation for j in range(model.njoints)] + [data.oMf[robot.frame_id].translation])
+    keep = np.r_[True, np.linalg.norm(np.diff(pts, axis=0), axis=1) > 1e-9]
+    return pts[keep]
+
+
+def ee_positions(robot: pmke.Robot, q: np.ndarray) -> np.ndarray:
+    """End-effector positions (N x 3) along a joint trajectory ``q`` (N x n)."""
+    return np.array([robot.frame_placement(qi).translation for qi in q])
+
+
+def reference_points(robot: pmke.Robot, x_ref: np.ndarray, q0: np.ndarray) -> np.ndarray:
+    """The reference path in 3D: an ``xy`` path lies at the height of the start pose."""
+    if robot.task == "xy":
+        z = robot.frame_placement(q0).translation[2]
+        return np.column_stack([x_ref[:, :2], np.full(len(x_ref), z)])
+    return np.asarray(x_ref[:, :3], float)
+
