@@ -1,0 +1,310 @@
+"""Whole-path kinetic-energy optimisation: the banded problem and its local solver.
+
+Unknowns: the samples q_1..q_N of a motion (q_0 fixed), steps dt_k (s). Problem:
+
+    min  E(Q) = sum_{k=0}^{N-1} 1/(2 dt_k) d_k^T M(q_k) d_k,   d_k = q_{k+1} - q_k     (J s)
+    s.t. x(q_i) = x_ref_i  (i = 1..N),   lower <= q_i <= upper
+
+E is exactly the energy integral of :mod:`pmke.metrics` (qd_k = d_k / dt_k held over
+step k, M at the step's first sample). Each term couples only q_k and q_{k+1}, so
+the Hessian is block tridiagonal.
+
+Local solver (:meth:`PathProblem.polish`): Newton on the constraint manifold with
+Levenberg-Marquardt damping. Each q_i moves in the null space of its task
+Jacobian, q_i + Z_i z_i (Z_i n x r orthonormal, r = n - m), and is projected back
+onto x(q) = x_ref_i by Gauss-Newton (the retraction). The quadratic model of E in
+z uses the Hessian of the Lagrangian, W = d2E - sum_i lambda_i . d2x(q_i) with
+least-squares multipliers lambda_i, reduced to Z: a symmetric (N r) x (N r)
+matrix with bandwidth 2r - 1, solved by banded Cholesky in O(N r^3).
+
+Joint limits (positions, rad or m, and speeds, rad/s or m/s) enter as an exterior
+quadratic penalty P that starts a small margin inside each limit, weighted far
+above the energy, so that the optimum stays inside the true limits.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from scipy.linalg import solveh_banded
+
+from ..robot import Robot
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_FD = 1e-6  # finite-difference step for second derivatives, rad
+_PENALTY = 100.0  # limit penalty weight in units of the stiffness M/dt of one step
+_MARGIN = 1e-3  # limit penalty starts this far inside a position limit (rad or m), this fraction below a speed limit
+
+
+class Kinematics:
+    """Pinocchio evaluations on private data (the Robot's own data stays untouched)."""
+
+    def __init__(self, robot: Robot) -> None:
+        self.robot, self.n, self.m = robot, robot.nv, robot.m
+        self.model, self.data = robot.model, robot.model.createData()
+        self.model0 = pin.Model(robot.model)
+        self.model0.gravity = pin.Motion.Zero()
+        self.data0 = self.model0.createData()
+        self.zero = np.zeros(self.n)
+
+    def err_jac(self, q: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Task error x - x(q) and task Jacobian (m x n)."""
+        J = pin.computeFrameJacobian(self.model, self.data, self.robot.to_pin(q), self.robot.frame_id, _LWA)
+        pin.updateFramePlacement(self.model, self.data, self.robot.frame_id)
+        return self.robot.task_error(self.data.oMf[self.robot.frame_id], x), J[: self.m]
+
+    def jac(self, q: np.ndarray) -> np.ndarray:
+        J = pin.computeFrameJacobian(self.model, self.data, self.robot.to_pin(q), self.robot.frame_id, _LWA)
+        return J[: self.m]
+
+    def mass(self, q: np.ndarray) -> np.ndarray:
+        M = pin.crba(self.model, self.data, self.robot.to_pin(q))
+        return np.triu(M) + np.triu(M, 1).T
+
+    def inertia_derivative(self, q: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(M(q), D = d(M(q) a)/dq at fixed a): RNEA derivatives with zero velocity and gravity."""
+        D, _, M = pin.computeRNEADerivatives(self.model0, self.data0, self.robot.to_pin(q), self.zero, a)
+        return np.triu(M) + np.triu(M, 1).T, D.copy()
+
+    def project(self, q: np.ndarray, x: np.ndarray, iters: int = 15, tol: float = 1e-11,
+                max_step: float = 0.5) -> tuple[np.ndarray, bool]:
+        """Gauss-Newton (minimum-norm steps, each at most ``max_step``) onto x(q) = x."""
+        q = np.array(q, float)
+        for _ in range(iters):
+            e, J = self.err_jac(q, x)
+            if np.max(np.abs(e)) < tol:
+                return q, True
+            step = J.T @ np.linalg.solve(J @ J.T + 1e-12 * np.eye(len(e)), e)
+            norm = float(np.linalg.norm(step))
+            q = q + (step * (max_step / norm) if norm > max_step else step)
+        e, _ = self.err_jac(q, x)
+        return q, bool(np.all(np.isfinite(q)) and np.max(np.abs(e)) < 1e-9)
+
+
+@dataclass
+class PolishResult:
+    Q: np.ndarray
+    energy: float
+    iterations: int
+    converged: bool
+    message: str
+
+
+class PathProblem:
+    """The whole-path problem on one time grid.
+
+    Args:
+        robot: the arm.
+        x_ref: reference task vectors at the samples, (N+1, m); row 0 is q_0's.
+        dts: step lengths, s, (N,).
+    """
+
+    def __init__(self, robot: Robot, x_ref: np.ndarray, dts: np.ndarray) -> None:
+        self.kin = Kinematics(robot)
+        self.x_ref, self.dts = np.asarray(x_ref, float), np.asarray(dts, float)
+        self.N, self.n, self.r = len(self.dts), robot.nv, robot.nv - robot.m
+        self.lower, self.upper, self.vmax = robot.lower, robot.upper, robot.velocity_limit
+        self.weight = 0.0  # limit penalty weight, J s/rad^2, set by polish()
+
+    # ---- values -----------------------------------------------------
+    def energy(self, Q: np.ndarray) -> float:
+        """E(Q), J s."""
+        d = np.diff(Q, axis=0)
+        return float(sum(dk @ self.kin.mass(q) @ dk / (2 * h) for q, dk, h in zip(Q[:-1], d, self.dts, strict=True)))
+
+    def violation(self, Q: np.ndarray) -> float:
+        """Largest excursion past a position (rad or m) or speed (rad/s or m/s) limit; 0 inside."""
+        with np.errstate(invalid="ignore"):  # inf - inf on continuous joints
+            pos = np.maximum(self.lower - Q, Q - self.upper)
+            vel = np.abs(np.diff(Q, axis=0)) / self.dts[:, None] - self.vmax
+        return float(np.nanmax(np.concatenate([pos.ravel(), vel.ravel(), [0.0]])))
+
+    def _excess(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Signed excursions past the penalty margins: positions (N+1, n), steps (N, n); 0 inside."""
+        pos = np.maximum(Q - (self.upper - _MARGIN), 0.0) - np.maximum(self.lower + _MARGIN - Q, 0.0)
+        d = np.diff(Q, axis=0)
+        step = np.maximum(np.abs(d) - (1 - _MARGIN) * self.vmax * self.dts[:, None], 0.0) * np.sign(d)
+        return pos, step
+
+    def penalty(self, Q: np.ndarray) -> float:
+        """P(Q) = w/2 (|position excess|^2 + |step excess|^2), J s: zero well inside the limits."""
+        pos, step = self._excess(Q)
+        return 0.5 * self.weight * float(np.sum(pos**2) + np.sum(step**2))
+
+    def project(self, Q: np.ndarray, iters: int = 15) -> tuple[np.ndarray, bool]:
+        """Every row 1..N onto its constraint; a failed row retries from the previous row."""
+        out = np.array(Q, float)
+        ok = True
+        for i in range(1, self.N + 1):
+            q, good = self.kin.project(out[i], self.x_ref[i], iters)
+            if not good:
+                q, good = self.kin.project(out[i - 1], self.x_ref[i], 2 * iters)
+            out[i] = q
+            ok = ok and good
+        return out, ok
+
+    # ---- Newton model -----------------------------------------------
+    def _energy_terms(self, Q: np.ndarray):
+        """Gradient (N+1, n) and Hessian blocks: diag (N+1, n, n) and B_k = d2E/dq_{k+1}dq_k (N, n, n).
+
+        Per step, with D = d(M d)/dq and K = d2(1/2 d'M d)/dq2 (d fixed, by finite differences):
+        dE/dq_{k+1} = M d/dt, dE/dq_k = (-M d + D'd/2)/dt, blocks M/dt, (D - M)/dt and
+        (M - D - D' + K)/dt.
+        """
+        kin, n = self.kin, self.n
+        g = np.zeros((self.N + 1, n))
+        Hd = np.zeros((self.N + 1, n, n))
+        B = np.zeros((self.N, n, n))
+        eye = np.eye(n) * _FD
+        for k in range(self.N):
+            q, d, h = Q[k], Q[k + 1] - Q[k], self.dts[k]
+            M, D = kin.inertia_derivative(q, d)
+            Md = M @ d
+            g[k + 1] += Md / h
+            Hd[k + 1] += M / h
+            if k == 0:
+                continue
+            g0 = 0.5 * (d @ D)
+            g[k] += (g0 - Md) / h
+            K = np.array([0.5 * (d @ kin.inertia_derivative(q + e, d)[1]) - g0 for e in eye]) / _FD
+            Hd[k] += (M - D - D.T + 0.5 * (K + K.T)) / h
+            B[k] = (D - M) / h
+        return self._penalty_terms(Q, g, Hd, B)
+
+    def _penalty_terms(self, Q: np.ndarray, g: np.ndarray, Hd: np.ndarray, B: np.ndarray):
+        """Add the limit penalty's gradient and Gauss-Newton Hessian to the energy's."""
+        w, idx = self.weight, np.arange(self.n)
+        pos, step = self._excess(Q)
+        g += w * pos
+        g[1:] += w * step
+        g[:-1] -= w * step
+        Hd[:, idx, idx] += w * (pos != 0)
+        active = w * (step != 0)
+        Hd[1:, idx, idx] += active
+        Hd[:-1, idx, idx] += active
+        B[:, idx, idx] -= active
+        return g, Hd, B
+
+    def _reduced_model(self, Q: np.ndarray):
+        """Null-space bases Z (N, n, r), reduced gradient (N r,) and banded reduced Hessian."""
+        kin, n, r, N = self.kin, self.n, self.r, self.N
+        g, Hd, B = self._energy_terms(Q)
+        Z = np.empty((N, n, r))
+        eye = np.eye(n) * _FD
+        for i in range(1, N + 1):
+            J = kin.jac(Q[i])
+            Vt = np.linalg.svd(J)[2]
+            Z[i - 1] = Vt[n - r:].T
+            lam = np.linalg.lstsq(J.T, g[i], rcond=1e-10)[0]
+            base = J.T @ lam
+            L = np.array([kin.jac(Q[i] + e).T @ lam - base for e in eye]) / _FD
+            Hd[i] -= 0.5 * (L + L.T)
+        gz = np.einsum("kir,ki->kr", Z, g[1:]).ravel()
+        Hz = np.einsum("kia,kij,kjb->kab", Z, Hd[1:], Z)
+        Hu = np.einsum("kia,kji,kjb->kab", Z[:-1], B[1:], Z[1:])  # upper blocks: q_k rows, q_{k+1} cols
+        return Z, gz, _banded(Hz, Hu)
+
+    # ---- local solver -----------------------------------------------
+    def polish(self, Q: np.ndarray, max_iter: int = 60, deadline: float = np.inf,
+               report: Callable[[str], None] | None = None, tol: float = 1e-10,
+               cutoff: float = np.inf) -> PolishResult:
+        """Damped Newton on the constraint manifold from a Q (N+1, n) on the path.
+
+        Minimises F = E + P (:meth:`penalty`), so starts outside the limits are pulled
+        back in. Stops when an iteration gains less than ``tol`` (relative), or, from the
+        8th iteration on, when E is still above ``cutoff`` (J s): a start not worth finishing.
+        """
+        self.weight = _PENALTY * float(np.mean(np.diag(self.kin.mass(Q[0])))) / float(np.mean(self.dts))
+        E = self.energy(Q)
+        F, mu, it = E + self.penalty(Q), 1e-8, 0
+        converged, message = False, "iteration limit"
+        while it < max_iter:
+            if time.perf_counter() > deadline:
+                message = "time limit"
+                break
+            it += 1
+            trial = self._damped_step(Q, F, mu, tol)
+            if trial is None:
+                converged, message = True, "converged"
+                break
+            Q, E, F1, mu = trial
+            gain, F = F - F1, F1
+            if report:
+                report(f"iteration {it}: energy {E:.6e} J s, limit penalty {F - E:.2e}")
+            if gain < tol * F:
+                converged, message = True, "converged"
+                break
+            if it >= 8 and E > cutoff:
+                message = "abandoned: above the best start"
+                break
+        return PolishResult(Q, E, it, converged, message)
+
+    def _damped_step(self, Q: np.ndarray, F: float, mu: float, tol: float):
+        """One accepted Levenberg-Marquardt step: (Q, E, F, mu), or None when none gains more than tol F.
+
+        The damping mu (relative to the mean diagonal of the reduced Hessian) grows
+        tenfold after a rejected trial and shrinks fivefold after a very good one.
+        """
+        Z, gz, ab = self._reduced_model(Q)
+        scale = float(np.mean(np.abs(ab[-1]))) or 1.0
+        while mu < 1e6:
+            z = _solve(ab, gz, mu * scale)
+            if z is None:  # not positive definite: more damping
+                mu *= 10
+                continue
+            pred = -(gz @ z) - 0.5 * z @ _banded_matvec(ab, z)
+            if pred <= tol * F:
+                return None
+            step = np.einsum("kir,kr->ki", Z, z.reshape(-1, self.r))
+            Q1, ok = self.project(Q + np.vstack([np.zeros(self.n), step]))
+            if ok:
+                E1 = self.energy(Q1)
+                F1 = E1 + self.penalty(Q1)
+                rho = (F - F1) / pred
+                if rho > 0.1:
+                    return Q1, E1, F1, max(mu / 5, 1e-12) if rho > 0.5 else mu
+            mu *= 10
+        return None
+
+
+def _banded(Hz: np.ndarray, Hu: np.ndarray) -> np.ndarray:
+    """Upper banded storage (solveh_banded) of a block-tridiagonal symmetric matrix.
+
+    Hz: diagonal blocks (N, r, r); Hu: upper off-diagonal blocks (N-1, r, r).
+    """
+    N, r = Hz.shape[:2]
+    u = 2 * r - 1
+    ab = np.zeros((u + 1, N * r))
+    base = np.arange(N) * r
+    for a in range(r):
+        for b in range(a, r):
+            ab[u + a - b, base + b] = Hz[:, a, b]
+        for b in range(r):
+            ab[u - (r + b - a), base[1:] + b] = Hu[:, a, b]
+    return ab
+
+
+def _banded_matvec(ab: np.ndarray, z: np.ndarray) -> np.ndarray:
+    """H z for H in upper banded storage."""
+    u = ab.shape[0] - 1
+    out = ab[u] * z
+    for off in range(1, u + 1):
+        band = ab[u - off, off:]
+        out[:-off] += band * z[off:]
+        out[off:] += band * z[:-off]
+    return out
+
+
+def _solve(ab: np.ndarray, gz: np.ndarray, damping: float) -> np.ndarray | None:
+    """z = -(H + damping I)^-1 gz, or None when H + damping I is not positive definite."""
+    a = ab.copy()
+    a[-1] += damping
+    try:
+        z = solveh_banded(a, -gz, lower=False, check_finite=False)
+    except np.linalg.LinAlgError:
+        return None
+    return z if np.all(np.isfinite(z)) else None

@@ -1,0 +1,184 @@
+"""The global planner: below PMKE and LSV on the paper's runs, and exact where the answer is known."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from conftest import URDF, config, result
+
+import pmke
+
+# paper Table 5, global optimum / LSV
+PAPER_RATIO = {"sim1": 0.678, "sim2": 0.721, "sim3": 0.281, "sim4": 0.586}
+SIM3_GAP = ("the best motion found, 4.34e-3 J s (below the paper's global rescaled to Table 3, ~4.5e-3; denser DP "
+            "sweeps agree), is 0.333 of our LSV, which damps its way through the singularity; against the plain "
+            "pseudoinverse the paper used it is 0.230")
+
+
+def _energies(name):
+    return {p: result(name, p).kinetic_energy_integral for p in ("lsv", "pmke", "global")}
+
+
+@pytest.mark.parametrize("sim", list(PAPER_RATIO))
+def test_global_is_below_pmke_below_lsv_and_tracks(sim):
+    e = _energies(sim)
+    assert e["global"] <= e["pmke"] <= e["lsv"]
+    r = result(sim, "global")
+    assert r.max_tracking_error <= 1e-6
+    assert r.metrics["max_limit_violation"] == 0.0
+    assert not r.motion.singular
+
+
+@pytest.mark.parametrize("sim", ["sim1", "sim2", pytest.param("sim3", marks=pytest.mark.xfail(reason=SIM3_GAP,
+                                                                                              strict=True)), "sim4"])
+def test_global_over_lsv_is_at_least_the_papers(sim):
+    e = _energies(sim)
+    assert e["global"] / e["lsv"] <= PAPER_RATIO[sim]
+
+
+def test_sim3_against_the_papers_plain_pseudoinverse():
+    """The paper's LSV met the singularity undamped: against that LSV the ratio is the paper's or better."""
+    cfg = config("sim3")
+    plain = pmke.config_from_dict(
+        {**{k: cfg.data[k] for k in ("robot", "path")}, "planner": dict(cfg.data["planner"], singular_threshold=1e-4)})
+    assert result("sim3", "global").kinetic_energy_integral / pmke.plan(plain, "lsv").kinetic_energy_integral <= 0.281
+
+
+def test_motion_and_info_are_complete():
+    r = result("sim2", "global")
+    m, n = r.motion, len(r.motion.t)
+    assert m.q.shape == m.qd.shape == (n, 3) and m.x.shape == m.x_ref.shape == (n, 2) and m.sigma_min.shape == (n,)
+    np.testing.assert_allclose(m.qd[:-1], np.diff(m.q, axis=0) / m.dt)
+    assert np.all(m.qd[-1] == 0) and np.all(np.isfinite(m.q))
+    np.testing.assert_allclose(m.q[0], config("sim2").q_init)
+    info = m.info
+    assert info["starts"] == len(info["start_energies"]) >= 5
+    assert info["best_start"] in info["start_energies"] and "dp" in info["start_energies"]
+    # the winner is picked on the full grid among the coarse optima within 2 % of the best
+    assert info["start_energies"][info["best_start"]] <= 1.02 * min(info["start_energies"].values())
+
+
+@pytest.mark.parametrize("arm", ["panda_line", "ur5_circle"])
+def test_real_arms_global_is_below_pmke(arm):
+    e = _energies(arm)
+    assert e["global"] <= e["pmke"] <= e["lsv"]
+    r = result(arm, "global")
+    assert r.max_tracking_error <= 1e-6 and r.metrics["max_limit_violation"] == 0.0
+
+
+def test_no_redundancy_is_refused():
+    from pmke.planners import unsupported
+    from pmke.planners.global_opt import GlobalOptimum
+
+    robot = pmke.load_robot(str(URDF), ee_frame="ee", task="pose")
+    assert "no redundancy" in unsupported("global", robot)
+    with pytest.raises(pmke.ConfigError, match="no redundancy"):
+        GlobalOptimum().plan(robot, config("sim1").path, config("sim1").q_init)
+
+
+def test_bad_time_limit_is_a_config_error():
+    cfg = config("sim1")
+    raw = {"robot": cfg.data["robot"], "path": cfg.data["path"], "planner": dict(cfg.data["planner"], time_limit=-1)}
+    with pytest.raises(pmke.ConfigError, match="planner.time_limit"):
+        pmke.config_from_dict(raw)
+
+
+def test_a_tiny_time_limit_still_gives_a_tracking_motion():
+    from pmke.planners.global_opt import GlobalOptimum
+
+    cfg, lines = config("sim1"), []
+    motion = GlobalOptimum(time_limit=1e-3, progress_callback=lines.append).plan(cfg.robot, cfg.path, cfg.q_init)
+    assert np.max(np.linalg.norm(motion.x - motion.x_ref, axis=1)) <= 1e-6
+    assert motion.info["starts"] >= 1 and lines
+
+
+# ---- known answers ------------------------------------------------------------
+PRISMATIC = """<?xml version="1.0"?>
+<robot name="slides">
+  <link name="base"/>
+  <joint name="j1" type="prismatic"><parent link="base"/><child link="l1"/><axis xyz="1 0 0"/>
+    <limit lower="-1" upper="1" effort="10" velocity="10"/></joint>
+  <link name="l1"><inertial><mass value="{m1}"/><inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/>
+    </inertial></link>
+  <joint name="j2" type="prismatic"><parent link="l1"/><child link="l2"/><axis xyz="1 0 0"/>
+    <limit lower="-1" upper="1" effort="10" velocity="10"/></joint>
+  <link name="l2"><inertial><mass value="{m2}"/><inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/>
+    </inertial></link>
+  <joint name="j3" type="prismatic"><parent link="l2"/><child link="l3"/><axis xyz="0 1 0"/>
+    <limit lower="-1" upper="1" effort="10" velocity="10"/></joint>
+  <link name="l3"><inertial><mass value="{m3}"/><inertia ixx="1e-3" ixy="0" ixz="0" iyy="1e-3" iyz="0" izz="1e-3"/>
+    </inertial></link>
+</robot>
+"""
+
+
+def test_sliding_joints_optimum_by_hand(tmp_path):
+    """Two x slides in series and a y slide: joint 1 (carrying every mass) should not move.
+
+    KE = 1/2 [m1 v1^2 + (m2 + m3)(v1 + v2)^2 + m3 v3^2] with v1 + v2 = xd and v3 = yd fixed by the
+    task, so the optimum is v1 = 0 and E = sum_i [(m2 + m3) dx_i^2 + m3 dy_i^2] / (2 dt).
+    """
+    m1, m2, m3 = 2.0, 0.5, 0.25
+    (tmp_path / "slides.urdf").write_text(PRISMATIC.format(m1=m1, m2=m2, m3=m3))
+    cfg = pmke.config_from_dict({
+        "robot": {"urdf": str(tmp_path / "slides.urdf"), "ee_frame": "l3", "task": "xy", "q_init": [0.1, -0.2, 0.0]},
+        "path": {"type": "circle", "radius": 0.2, "center_offset": [-0.2, 0.0], "duration": 2.0},
+        "planner": {"name": "global", "dt": 0.01, "progress": False}})
+    r = pmke.plan(cfg, "global")
+    dx = np.diff(r.motion.x_ref, axis=0)
+    exact = np.sum((m2 + m3) * dx[:, 0] ** 2 + m3 * dx[:, 1] ** 2) / (2 * 0.01)
+    assert r.kinetic_energy_integral == pytest.approx(exact, rel=1e-8)
+    assert np.max(np.abs(r.motion.q[:, 0] - 0.1)) < 1e-6
+    assert pmke.plan(cfg, "lsv").kinetic_energy_integral > 1.2 * exact
+
+
+L1, L2, L3 = 0.176, 0.176, 0.1375  # paper Table 3
+
+
+def _planar_ik(x, phis):
+    """Every IK solution of the planar 3R at end-effector position x, for each orientation phi, in [-pi, pi)."""
+    w = x[None, :] - L3 * np.stack([np.cos(phis), np.sin(phis)], axis=1)
+    c2 = (np.sum(w**2, axis=1) - L1**2 - L2**2) / (2 * L1 * L2)
+    ok = np.abs(c2) <= 1
+    out = []
+    for s in (1.0, -1.0):
+        q2 = s * np.arccos(np.clip(c2[ok], -1, 1))
+        q1 = np.arctan2(w[ok, 1], w[ok, 0]) - np.arctan2(L2 * np.sin(q2), L1 + L2 * np.cos(q2))
+        out.append(np.stack([q1, q2, phis[ok] - q1 - q2], axis=1))
+    return (np.vstack(out) + np.pi) % (2 * np.pi) - np.pi
+
+
+def _brute_force(cfg, n_phi=960):
+    """Exact DP over the problem's own IK samples: 2 n_phi IK solutions per sample, cost as in pmke.metrics."""
+    robot, dt = cfg.robot, cfg.planner["dt"]
+    t = np.arange(int(round(cfg.path.duration / dt)) + 1) * dt
+    x_ref = cfg.path.sample(t)[0]
+    phis = np.linspace(-np.pi, np.pi, n_phi, endpoint=False)
+    prev, value = cfg.q_init[None, :], np.zeros(1)
+    for x in x_ref[1:]:
+        nodes = _planar_ik(x, phis)
+        M = np.array([robot.mass_matrix(q) for q in prev]).reshape(len(prev), 9)
+        BB = np.einsum("bi,bj->bij", nodes, nodes).reshape(len(nodes), 9)
+        AM = np.einsum("ai,aij->aj", prev, M.reshape(-1, 3, 3))
+        cost = M @ BB.T - 2 * AM @ nodes.T + np.sum(AM * prev, axis=1)[:, None]  # (b-a)' M_a (b-a)
+        value = np.min(value[:, None] + cost / (2 * dt), axis=0)
+        prev = nodes
+    return float(value.min())
+
+
+def test_global_finds_the_brute_force_optimum_where_local_search_does_not(tmp_path):
+    """The paper's arm with +-pi limits on sim 4's line, 20 IK steps: an exhaustive search over the
+    self-motion of every sample (0.375 deg in the end-effector angle, both elbows) is the reference."""
+    (tmp_path / "arm.urdf").write_text(URDF.read_text().replace("6.28319", "3.14159"))
+    base = config("sim4").data
+    cfg = pmke.config_from_dict({
+        "robot": dict(base["robot"], urdf=str(tmp_path / "arm.urdf")), "path": base["path"],
+        "planner": {"name": "global", "dt": 0.5, "progress": False}})
+    brute = _brute_force(cfg)
+    r = pmke.plan(cfg, "global")
+    assert r.max_tracking_error <= 1e-6 and r.metrics["max_limit_violation"] == 0.0
+    # the brute force is feasible, so an upper bound; its grid costs it well under 0.5 %
+    assert brute * 0.995 <= r.kinetic_energy_integral <= brute * (1 + 1e-6)
+    # and the case needs a global search: a local solve from LSV or PMKE stays in a worse basin
+    polished = r.motion.info["start_energies"]
+    assert min(polished["lsv"], polished["pmke"]) > 1.005 * brute
