@@ -15,7 +15,8 @@ from pathlib import Path
 from .api import plan
 from .config import load_config
 from .exceptions import ConfigError
-from .planners import check_name, unsupported
+from .output import staged
+from .planners import check_name, check_params, unsupported
 from .result import Result, write_folder
 
 REFERENCE = "pmke"
@@ -52,9 +53,13 @@ def run_compare(
     for name in planners:
         check_name(name)
     loaded = [load_config(c) for c in configs]
+    for cfg in loaded:
+        for name in planners:
+            check_params(name, cfg.planner, cfg.path.duration)
+    names = _unique_names(loaded)
     rows, results = [], {}
     total, done = len(loaded) * len(planners), 0
-    for cfg in loaded:
+    for cfg, cfg_name in zip(loaded, names, strict=True):
         per: dict[str, Result | str] = {}
         for name in planners:
             done += 1
@@ -62,19 +67,27 @@ def run_compare(
             if reason:
                 per[name] = reason
                 if progress:
-                    progress(f"[{done}/{total}] {cfg.name}: {name} skipped: {reason}")
+                    progress(f"[{done}/{total}] {cfg_name}: {name} skipped: {reason}")
                 continue
             if progress:
-                progress(f"[{done}/{total}] {cfg.name}: {name} ...")
+                progress(f"[{done}/{total}] {cfg_name}: {name} ...")
             per[name] = plan(cfg, name)
             if progress:
-                progress(f"[{done}/{total}] {cfg.name}: {name} done in {per[name].wall_time:.2f} s")
-        results[cfg.name] = per
-        rows.append(_row(cfg.name, per))
+                progress(f"[{done}/{total}] {cfg_name}: {name} done in {per[name].wall_time:.2f} s")
+        results[cfg_name] = per
+        rows.append(_row(cfg_name, per))
     table = {"planners": planners, "reference": REFERENCE if REFERENCE in planners else planners[0], "rows": rows}
     if out is not None:
         write_compare(out, table, results)
     return table
+
+
+def _unique_names(configs: list) -> list[str]:
+    """Config names for the table and folders: file stems, with the folder where stems repeat."""
+    stems = [c.name for c in configs]
+    names = [f"{c.source.parent.name}-{c.name}" if c.source and stems.count(c.name) > 1 else c.name
+             for c in configs]
+    return [n if names.count(n) == 1 else f"{n}-{i + 1}" for i, n in enumerate(names)]
 
 
 def _row(name: str, per: dict[str, Result | str]) -> dict:
@@ -131,15 +144,15 @@ def format_table(table: dict, markdown: bool = False) -> str:
 
 def write_compare(out: str | Path, table: dict, results: dict[str, dict[str, Result | str]]) -> None:
     """compare.json, compare.md and every run's result folder under ``out``."""
-    out = Path(out)
     md = "# Kinetic-energy integral per planner (paper Table 5 layout)\n\n" + format_table(table, markdown=True)
-    write_folder(out, {"compare.json": table}, texts={"compare.md": md})
     ran = {c: {p: r for p, r in per.items() if isinstance(r, Result)} for c, per in results.items()}
-    for cfg_name, per in ran.items():
-        for pname, r in per.items():
-            r.save(out / cfg_name / pname)
-    try:
-        from viz.report import write_compare_artifacts
-    except ImportError:  # viz not installed beside pmke
-        return
-    write_compare_artifacts(out, table, ran)
+    with staged(out) as tmp:  # the whole comparison lands at once, or nothing does
+        write_folder(tmp, {"compare.json": table}, texts={"compare.md": md})
+        for cfg_name, per in ran.items():
+            for pname, r in per.items():
+                r.save(tmp / cfg_name / pname)
+        try:
+            from viz.report import write_compare_artifacts
+        except ImportError:  # viz not installed beside pmke
+            return
+        write_compare_artifacts(tmp, table, ran)

@@ -3,15 +3,13 @@
 ``DIR/result.json`` holds the scalar metrics and the echoed config;
 ``DIR/motion.npz`` holds the arrays (``t``, ``q``, ``qd``, ``x``, ``x_ref``,
 plus ``sigma_min``, ``kinetic_energy``, ``energy_integral``, ``spectral_radius``).
-A folder is written whole or not at all: files go to a temporary sibling
-folder that is renamed into place at the end.
+A folder is written whole or not at all (:mod:`pmke.output`); files already in
+it that are not ours are kept.
 """
 
 from __future__ import annotations
 
 import json
-import shutil
-import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -20,6 +18,7 @@ import numpy as np
 
 from .exceptions import ResultError
 from .motion import Motion
+from .output import staged
 
 
 @dataclass
@@ -66,27 +65,19 @@ class Result:
 
 def write_folder(out: str | Path, jsons: dict[str, Any], arrays: dict[str, dict] | None = None,
                  texts: dict[str, str] | None = None) -> Path:
-    """Atomically (re)place folder ``out`` with the given JSON, npz and text files."""
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
-    try:
+    """Write JSON, npz and text files into folder ``out`` whole or not at all (see :mod:`pmke.output`)."""
+    with staged(out) as tmp:
         for name, obj in jsons.items():
-            (tmp / name).write_text(json.dumps(obj, indent=2, default=_plain) + "\n")
+            (tmp / name).write_text(json.dumps(obj, indent=2, default=to_plain) + "\n")
         for name, arrs in (arrays or {}).items():
             np.savez_compressed(tmp / name, **arrs)
         for name, text in (texts or {}).items():
             (tmp / name).write_text(text)
-        if out.exists():
-            shutil.rmtree(out)
-        tmp.rename(out)
-    except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
-        raise
-    return out
+    return Path(out)
 
 
-def _plain(obj: Any) -> Any:
+def to_plain(obj: Any) -> Any:
+    """JSON form of numpy values and paths (``json.dumps(default=to_plain)``)."""
     if isinstance(obj, np.ndarray):
         return obj.tolist()
     if isinstance(obj, (np.floating, np.integer, np.bool_)):

@@ -16,6 +16,7 @@ import numpy as np
 
 import pmke
 from pmke.exceptions import ResultError, RobotError
+from pmke.result import to_plain
 
 # What every figure and the replay read from motion.npz (see pmke.result).
 ARRAYS = ("t", "q", "qd", "x", "x_ref", "sigma_min", "kinetic_energy", "energy_integral", "spectral_radius")
@@ -139,18 +140,9 @@ def runs_from_results(results: dict[str, pmke.Result], folders: dict[str, Path] 
     """In-memory results (as :func:`pmke.compare.run_compare` holds them), keyed by planner."""
     runs = []
     for name, r in results.items():
-        meta = json.loads(json.dumps(r.to_json(), default=_plain))
+        meta = json.loads(json.dumps(r.to_json(), default=to_plain))
         folder = (folders or {}).get(name)
         arrays = r.arrays()
         _checked(folder, meta, arrays)
         runs.append(Run(name, meta, arrays, folder))
     return runs
-
-
-def _plain(obj: Any) -> Any:
-    """JSON fallback matching result.json (numpy scalars and arrays, paths)."""
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, np.generic):
-        return obj.item()
-    return str(obj)
