@@ -63,8 +63,26 @@ def _cmd_inspect(args: argparse.Namespace) -> None:
     print(describe_robot(load_robot(args.robot, ee_frame=args.ee_frame, base=Path.cwd())))
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
+    return value
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with the project's error rule: one line on stderr, exit status 2."""
+
+    def error(self, message: str) -> None:  # type: ignore[override]
+        print(f"{self.prog}: error: {message} (see {self.prog.split()[0]} --help)", file=sys.stderr)
+        sys.exit(2)
+
+
 def build_parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="pmke", description="Energy-optimal redundancy resolution (PMKE).")
+    p = _Parser(prog="pmke", description="Energy-optimal redundancy resolution (PMKE).")
     sub = p.add_subparsers(dest="command", required=True)
 
     r = sub.add_parser("run", help="run one planner on a YAML config")
@@ -81,7 +99,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     b = sub.add_parser("bench", help="time PMKE per window and per run against LSV (not a test)")
     b.add_argument("config", nargs="?", help="YAML config (default: the paper's sim 1)")
-    b.add_argument("--repeat", type=int, default=7, help="runs per planner; medians are reported")
+    b.add_argument("--repeat", type=_positive_int, default=7, help="runs per planner; medians are reported")
     b.set_defaults(func=_cmd_bench)
 
     sub.add_parser("robots", help="list the arms loadable by name").set_defaults(func=_cmd_robots)
@@ -100,6 +118,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """Run the ``pmke`` command; returns the exit status (2 for a user error)."""
     parser = build_parser()
     args = parser.parse_args(argv)
     try:

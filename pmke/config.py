@@ -106,9 +106,7 @@ def config_from_dict(raw: Any, base: Path | None = None, source: Path | None = N
     if psec["duration"] / plsec["dt"] > MAX_STEPS:
         raise ConfigError(f"planner.dt: {plsec['dt']} s over {psec['duration']} s is more than {MAX_STEPS:,} IK steps")
     n_steps = whole_multiple(psec["duration"], plsec["dt"], "path.duration")
-    for cls in planners.PLANNERS.values():
-        if hasattr(cls, "check"):
-            cls.check(plsec, psec["duration"])
+    planners.check_params(plsec["name"], plsec, psec["duration"])
     robot = _robot(rsec, base)
     q_init = _q_init(rsec, robot)
     rsec["q_init"] = q_init.tolist()

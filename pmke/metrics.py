@@ -35,6 +35,14 @@ def tracking_errors(robot: Robot, motion: Motion) -> np.ndarray:
     return np.linalg.norm(d, axis=1)
 
 
+def orientation_error(motion: Motion) -> float:
+    """Largest angle between the reference and the achieved orientation (pose tasks), rad."""
+    import pinocchio as pin
+
+    return float(max(np.linalg.norm(pin.log3(pin.exp3(r).T @ pin.exp3(a)))
+                     for r, a in zip(motion.x_ref[:, 3:], motion.x[:, 3:], strict=True)))
+
+
 def summary(robot: Robot, motion: Motion, s: dict[str, np.ndarray]) -> dict:
     """The scalar metrics of result.json."""
     rad = s["spectral_radius"]
@@ -42,6 +50,7 @@ def summary(robot: Robot, motion: Motion, s: dict[str, np.ndarray]) -> dict:
         "kinetic_energy_integral": float(s["energy_integral"][-1]),
         "peak_joint_speed": np.max(np.abs(motion.qd), axis=0).tolist(),
         "max_tracking_error": float(np.max(tracking_errors(robot, motion))),
+        **({"max_orientation_error": orientation_error(motion)} if robot.task == "pose" else {}),
         "min_singular_value": float(np.min(motion.sigma_min)),
         "spectral_radius_min": float(np.min(rad)),
         "spectral_radius_min_time": float(motion.t[int(np.argmin(rad))]),

@@ -155,16 +155,18 @@ def build_geometry(spec: dict, start: np.ndarray, where: str = "path") -> Geomet
         return Line(start, u, float(spec["length"]))
     if kind == "circle":
         return _circle(spec, start, dim, where)
-    pts = np.asarray(spec["points"], dtype=float)
-    if pts.ndim != 2 or pts.shape[1] != dim or len(pts) == 0:
+    raw = spec["points"]
+    if not raw or any(len(np.atleast_1d(p)) != dim for p in raw):
         raise PathError(f"{where}.points: expected a list of points with {dim} coordinates each")
+    pts = np.asarray(raw, dtype=float)
     if not np.all(np.isfinite(pts)):
         raise PathError(f"{where}.points: must be finite numbers")
     return Waypoints(start, start + pts if spec.get("relative") else pts)
 
 
 def _circle(spec: dict, start: np.ndarray, dim: int, where: str) -> Circle:
-    normal = _unit(np.asarray(spec.get("normal") or [0, 0, 1], float), f"{where}.normal")
+    given = spec.get("normal")
+    normal = _unit(_vector(spec, "normal", 3, where) if given is not None else np.array([0.0, 0, 1]), f"{where}.normal")
     if dim == 2 and not np.allclose(np.abs(normal), [0, 0, 1]):
         raise PathError(f"{where}.normal: a planar (xy) circle lies in the plane normal to z")
     has_off, has_dir = spec.get("center_offset") is not None, spec.get("center_direction") is not None

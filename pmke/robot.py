@@ -147,7 +147,7 @@ class Robot:
     def frame_placement(self, q: np.ndarray) -> pin.SE3:
         """World placement of the end-effector frame at ``q``."""
         pin.framesForwardKinematics(self.model, self.data, self.to_pin(q))
-        return self.data.oMf[self.frame_id]
+        return pin.SE3(self.data.oMf[self.frame_id])  # a copy: later calls overwrite data
 
     def task_vector(self, placement: pin.SE3) -> np.ndarray:
         """Task coordinates of a placement (m, and rad for ``pose``)."""
@@ -181,10 +181,6 @@ class Robot:
             return x_ref - p
         r_ref = pin.exp3(x_ref[3:])
         return np.concatenate([x_ref[:3] - p, pin.log3(r_ref @ placement.rotation.T)])
-
-    def position_error(self, err: np.ndarray) -> float:
-        """Norm of the position part of a task error, m."""
-        return float(np.linalg.norm(err[:3] if self.task == "pose" else err))
 
     # ---- dynamics -----------------------------------------------------
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
@@ -297,6 +293,7 @@ def load_robot(
         raise RobotError(f"{path}: Pinocchio cannot build the model: {str(exc).splitlines()[0]}") from None
     locked = list(locked_joints) if locked_joints is not None else list(entry.locked_joints if entry else ())
     if locked:
+        locked = list(dict.fromkeys(locked))  # a joint named twice is locked once
         missing = [n for n in locked if not model.existJointName(n)]
         if missing:
             raise RobotError(f"locked joint '{missing[0]}' is not in the model of {path.name}")

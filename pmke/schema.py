@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import difflib
 import math
+import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
@@ -16,6 +17,7 @@ from typing import Any
 from .exceptions import ConfigError
 
 _MISSING = object()
+_FLOAT = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")
 
 
 @dataclass(frozen=True)
@@ -49,11 +51,17 @@ def _is_number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
+def _yaml11_float(v: Any) -> Any:
+    """YAML 1.1 reads 1e-3 (exponent, no dot) as a string; take it as the number it is."""
+    return float(v) if isinstance(v, str) and _FLOAT.fullmatch(v.strip()) else v
+
+
 def _coerce(where: str, kind: str, v: Any) -> Any:
     def bad(expected: str) -> ConfigError:
         return ConfigError(f"{where}: expected {expected}, got {type(v).__name__} {v!r}"[:200])
 
     if kind == "float":
+        v = _yaml11_float(v)
         if not _is_number(v):
             raise bad("a number")
         if not math.isfinite(v):
@@ -76,6 +84,7 @@ def _coerce(where: str, kind: str, v: Any) -> Any:
             raise bad("a list of strings")
         return list(v)
     if kind == "floats":
+        v = [_yaml11_float(x) for x in v] if isinstance(v, list) else v
         if not isinstance(v, list) or not all(_is_number(x) for x in v):
             raise bad("a list of numbers")
         if not all(math.isfinite(x) for x in v):

@@ -71,7 +71,8 @@ CASES = {
     "missing length": (_drop("path", "length"), ["path.length", "required"]),
     "update interval not multiple": (_set("planner", "update_interval", 0.505), ["planner.update_interval"]),
     "prediction step not multiple": (_set("planner", "prediction_step", 1.003), ["planner.prediction_step"]),
-    "horizon zero": (_set("planner", "horizon", 0), ["planner.horizon", ">= 1"]),
+    "horizon zero": (_set("planner", "horizon", 0), ["planner.horizon", "between 1 and"]),
+    "horizon huge": (_set("planner", "horizon", 1000000), ["planner.horizon", "between 1 and 50"]),
     "horizon not integer": (_set("planner", "horizon", 1.5), ["planner.horizon", "whole number"]),
     "unknown planner": (_set("planner", "name", "pmk"), ["pmk", "pmke"]),
     "missing urdf file": (_set("robot", "urdf", "nowhere.urdf"), ["nowhere.urdf", "no such URDF"]),
@@ -144,3 +145,83 @@ def test_relative_urdf_resolves_against_the_config_folder(tmp_path):
     import pmke
 
     assert pmke.load_config(cfg).robot.nv == 3
+
+
+PATH_CASES = {
+    "ragged waypoints": ({"type": "waypoints", "points": [[0.4, 0.1], [0.4]]}, ["path.points", "2 coordinates"]),
+    "repeated waypoint": ({"type": "waypoints", "points": [[0.3, 0.1], [0.3, 0.1]]}, ["path.points", "coincide"]),
+    "normal wrong size": ({"type": "circle", "radius": 0.05, "center_offset": [-0.05, 0.0], "normal": [0, 1]},
+                          ["path.normal", "3 numbers"]),
+    "normal empty": ({"type": "circle", "radius": 0.05, "center_offset": [-0.05, 0.0], "normal": []},
+                     ["path.normal"]),
+    "circle without centre": ({"type": "circle", "radius": 0.05}, ["center_offset", "center_direction"]),
+    "circle radius zero": ({"type": "circle", "radius": 0.0, "center_direction": [1.0, 0.0]}, ["path.radius"]),
+    "path type missing": ({"length": 0.1}, ["path.type", "required"]),
+    "unreachable": ({"type": "line", "direction": [-0.92388, -0.38268], "length": 1.2}, ["reach", "t = 6.23 s"]),
+}
+
+
+@pytest.mark.parametrize("case", list(PATH_CASES))
+def test_path_errors(case, tmp_path):
+    path, needles = PATH_CASES[case]
+    cfg = write_config(tmp_path, lambda c: c.update(path={**path, "duration": 10.0}))
+    out = tmp_path / "out"
+    assert_one_line_error(run_cli("run", str(cfg), "--out", str(out)), *needles)
+    assert not out.exists()
+
+
+def test_unreachable_time_is_the_first_sample_beyond_reach():
+    """Independent oracle: the timing law and the arm's summed link lengths."""
+    import numpy as np
+
+    from pmke.timing import abscissa
+
+    reach = 0.176 + 0.176 + 0.1375
+    start, u = np.array([0.467828, -0.000413]), np.array([-0.92388, -0.38268]) / np.hypot(0.92388, 0.38268)
+    t = np.arange(1001) * 0.01
+    dist = np.linalg.norm(start + abscissa(t, 1.2, 10.0)[0][:, None] * u, axis=1)
+    assert t[np.argmax(dist > reach)] == pytest.approx(6.23)
+
+
+def test_out_keeps_foreign_files_and_refuses_a_file(tmp_path):
+    keep = tmp_path / "keep"
+    keep.mkdir()
+    (keep / "notes.txt").write_text("precious")
+    proc = run_cli("run", str(PAPER / "sim1.yaml"), "--planner", "lsv", "--out", str(keep))
+    assert proc.returncode == 0, proc.stderr
+    assert (keep / "notes.txt").read_text() == "precious" and (keep / "result.json").is_file()
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    assert_one_line_error(run_cli("run", str(PAPER / "sim1.yaml"), "--out", str(afile)), "afile", "not a folder")
+    assert afile.read_text() == "x"
+    assert_one_line_error(run_cli("run", str(PAPER / "sim1.yaml"), "--out", "/proc/pmke-out"), "pmke-out")
+
+
+def test_bad_command_line_arguments_give_one_line(tmp_path):
+    assert_one_line_error(run_cli("bench", "--repeat", "0"), "--repeat", "at least 1")
+    assert_one_line_error(run_cli("run"), "config")
+    assert_one_line_error(run_cli("frobnicate"), "frobnicate")
+
+
+def test_lsv_runs_are_not_refused_for_pmke_settings(tmp_path):
+    import pmke
+
+    cfg = write_config(tmp_path, lambda c: c["planner"].update(name="lsv", dt=0.04, update_interval=0.5))
+    assert pmke.load_config(cfg).planner["dt"] == 0.04
+    cfgp = write_config(tmp_path, lambda c: c["planner"].update(name="pmke", dt=0.04))
+    assert_one_line_error(run_cli("run", str(cfgp)), "planner.update_interval")
+
+
+def test_yaml_11_exponent_numbers_are_numbers(tmp_path):
+    import pmke
+
+    cfg = write_config(tmp_path, text=(PAPER / "sim1.yaml").read_text().replace(
+        "dt: 0.01", "dt: 1e-2\n  singular_threshold: 1e-2").replace("../../robots", str(URDF.parent)))
+    assert pmke.load_config(cfg).planner["singular_threshold"] == 0.01
+
+
+def test_a_joint_locked_twice_is_locked_once():
+    import pmke
+
+    assert pmke.load_robot("panda", locked_joints=["panda_finger_joint1", "panda_finger_joint1",
+                                                  "panda_finger_joint2"]).nv == 7

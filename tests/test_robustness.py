@@ -84,7 +84,9 @@ json_values = st.recursive(
 )
 VALID = yaml.safe_load((URDF.parents[1] / "configs" / "paper" / "sim1.yaml").read_text())
 VALID["robot"]["urdf"] = str(URDF)
-KEYS = [(s, k) for s in ("robot", "path", "planner") for k in VALID[s]] + [("planner", "horizon"), ("path", "radius")]
+KEYS = [(s, k) for s in ("robot", "path", "planner") for k in VALID[s]] + [
+    ("planner", "horizon"), ("planner", "corrections"), ("path", "radius"), ("path", "points"), ("path", "normal"),
+    ("path", "center_offset"), ("path", "center_direction"), ("path", "turns"), ("robot", "locked_joints")]
 
 
 def _one_line_error(fn) -> None:
@@ -96,10 +98,15 @@ def _one_line_error(fn) -> None:
     # anything else propagates and fails the test
 
 
-@settings(max_examples=150, deadline=None, derandomize=True)
-@given(key=st.sampled_from(KEYS), value=json_values)
-def test_garbage_values_give_one_line_errors(key, value):
+ragged = st.lists(st.lists(st.floats(-1, 1), max_size=4), max_size=4)
+
+
+@settings(max_examples=250, deadline=None, derandomize=True)
+@given(key=st.sampled_from(KEYS), value=json_values | ragged, circle=st.booleans())
+def test_garbage_values_give_one_line_errors(key, value, circle):
     raw = yaml.safe_load(yaml.safe_dump(VALID))
+    if circle:
+        raw["path"] = {"type": "circle", "radius": 0.05, "center_offset": [-0.05, 0.0]}
     raw[key[0]][key[1]] = value
     _one_line_error(lambda: pmke.config_from_dict(raw))
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from ..exceptions import ConfigError
+from ..robot import Robot
 from ..schema import Field
 from .base import COMMON_FIELDS, Planner, Tracker, run_tracking
 from .global_opt import GlobalOptimum
@@ -10,12 +11,6 @@ from .lsv import LSV
 from .pmke import PMKE
 
 PLANNERS: dict[str, type] = {"lsv": LSV, "pmke": PMKE, "global": GlobalOptimum}
-
-
-def register(cls: type) -> type:
-    """Add a planner class (with ``name`` and ``FIELDS``) to the registry."""
-    PLANNERS[cls.name] = cls
-    return cls
 
 
 def planner_fields() -> dict[str, Field]:
@@ -27,6 +22,7 @@ def planner_fields() -> dict[str, Field]:
 
 
 def check_name(name: str) -> type:
+    """The planner class called ``name``, or a ConfigError with the nearest name."""
     if name not in PLANNERS:
         import difflib
 
@@ -36,7 +32,15 @@ def check_name(name: str) -> type:
     return PLANNERS[name]
 
 
-def unsupported(name: str, robot) -> str | None:
+def check_params(name: str, params: dict, duration: float) -> None:
+    """Load-time checks of the planner section for planner ``name`` (and the planners it runs)."""
+    cls = check_name(name)
+    for c in (cls, *getattr(cls, "USES", ())):
+        if hasattr(c, "check"):
+            c.check(params, duration)
+
+
+def unsupported(name: str, robot: Robot) -> str | None:
     """Why planner ``name`` cannot run on ``robot`` (its task included), or None."""
     cls = check_name(name)
     return cls.supports(robot) if hasattr(cls, "supports") else None
@@ -48,5 +52,5 @@ def make_planner(name: str, params: dict) -> Planner:
     return cls(**{k: v for k, v in params.items() if k != "name"})
 
 
-__all__ = ["PLANNERS", "Planner", "Tracker", "run_tracking", "make_planner", "planner_fields", "register",
-           "unsupported"]
+__all__ = ["PLANNERS", "Planner", "Tracker", "check_name", "check_params", "make_planner", "planner_fields",
+           "run_tracking", "unsupported"]

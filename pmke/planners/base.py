@@ -23,13 +23,13 @@ from ..robot import Robot
 from ..schema import Field, positive
 from .tracker import StepResult, Tracker
 
-__all__ = ["COMMON_FIELDS", "Planner", "StepResult", "Tracker", "run_tracking", "whole_multiple"]
+__all__ = ["COMMON_FIELDS", "Planner", "StepResult", "Tracker", "needs_redundancy", "run_tracking", "whole_multiple"]
 
 COMMON_FIELDS: dict[str, Field] = {
     "name": Field("str", "pmke"),
     "dt": Field("float", 0.01, positive),
     "singular_threshold": Field("float", 1e-2, positive),
-    "corrections": Field("int", 1, lambda v: None if v >= 0 else "must be >= 0"),
+    "corrections": Field("int", 1, lambda v: None if 0 <= v <= 10 else f"must be between 0 and 10 (got {v})"),
 }
 
 
@@ -39,6 +39,14 @@ class Planner(Protocol):
     name: ClassVar[str]
 
     def plan(self, robot: Robot, path: TimedPath, q_init: np.ndarray) -> Motion: ...
+
+
+def needs_redundancy(planner: str, robot: Robot) -> str | None:
+    """Why ``planner`` cannot run: the task leaves no redundancy to optimise; None when it does."""
+    if robot.nv <= robot.m:
+        return (f"planner {planner}: {robot.name} has no redundancy for a {robot.task} task "
+                f"({robot.nv} joints, {robot.m} task rows); use planner lsv")
+    return None
 
 
 def whole_multiple(value: float, step: float, field: str, unit: str = "s") -> int:

@@ -36,7 +36,7 @@ from ..motion import Motion
 from ..paths import TimedPath
 from ..robot import Robot
 from ..schema import Field, at_least_one, positive
-from .base import Tracker, run_tracking
+from .base import Tracker, needs_redundancy, run_tracking
 from .pmke import PMKE
 from .trajopt import Kinematics, PathProblem
 
@@ -63,6 +63,7 @@ class GlobalOptimum:
     """
 
     name: ClassVar[str] = "global"
+    USES: ClassVar[tuple[type, ...]] = (PMKE,)  # its PMKE start reads the PMKE keys
     FIELDS: ClassVar[dict[str, Field]] = {
         "time_limit": Field("float", 60.0, positive),
         "dp_knots": Field("int", 40, at_least_one),
@@ -88,10 +89,7 @@ class GlobalOptimum:
     @staticmethod
     def supports(robot: Robot) -> str | None:
         """Why the global planner cannot run on this robot and task, or None: it needs redundancy."""
-        if robot.nv <= robot.m:
-            return (f"planner global: {robot.name} has no redundancy for a {robot.task} task "
-                    f"({robot.nv} joints, {robot.m} task rows); use planner lsv")
-        return None
+        return needs_redundancy("global", robot)
 
     def plan(self, robot: Robot, path: TimedPath, q_init: np.ndarray) -> Motion:
         reason = self.supports(robot)

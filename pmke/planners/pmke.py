@@ -30,8 +30,10 @@ from ..paths import TimedPath
 from ..robot import Robot
 from ..schema import Field, at_least_one, positive
 from ..spline import fit_prediction_spline
-from .base import Tracker, run_tracking, whole_multiple
+from .base import Tracker, needs_redundancy, run_tracking, whole_multiple
 from .window import WindowProblem
+
+MAX_HORIZON = 50  # window NLP size grows as h^2 n; beyond this a typo, not a plan
 
 
 class PMKE:
@@ -49,7 +51,7 @@ class PMKE:
     name: ClassVar[str] = "pmke"
     FIELDS: ClassVar[dict[str, Field]] = {
         "prediction_step": Field("float", 1.0, positive),
-        "horizon": Field("int", 2, at_least_one),
+        "horizon": Field("int", 2, lambda v: None if 1 <= v <= MAX_HORIZON else f"must be between 1 and {MAX_HORIZON}"),
         "update_interval": Field("float", 0.5, positive),
         "max_iterations": Field("int", 200, at_least_one),
     }
@@ -74,16 +76,11 @@ class PMKE:
         """Load-time checks: I and dT whole multiples of dt, h >= 1."""
         whole_multiple(params["update_interval"], params["dt"], "planner.update_interval")
         whole_multiple(params["prediction_step"], params["dt"], "planner.prediction_step")
-        if params["horizon"] < 1:
-            raise ConfigError("planner.horizon: must be >= 1")
 
     @staticmethod
     def supports(robot: Robot) -> str | None:
         """Why PMKE cannot run on this robot and task, or None: it needs redundancy."""
-        if robot.nv <= robot.m:
-            return (f"planner pmke: {robot.name} has no redundancy for a {robot.task} task "
-                    f"({robot.nv} joints, {robot.m} task rows); use planner lsv")
-        return None
+        return needs_redundancy("pmke", robot)
 
     def plan(self, robot: Robot, path: TimedPath, q_init: np.ndarray) -> Motion:
         reason = self.supports(robot)
