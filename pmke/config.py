@@ -7,17 +7,15 @@ and the field. Relative paths resolve against the config file's folder.
 
 from __future__ import annotations
 
-import difflib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 import yaml
 
 from . import planners
-from .exceptions import ConfigError, PmkeError
+from .exceptions import ConfigError, PmkeError, did_you_mean
 from .paths import TimedPath, build_geometry
 from .planners.base import whole_multiple
 from .reach import check_reachable
@@ -96,8 +94,7 @@ def config_from_dict(raw: Any, base: Path | None = None, source: Path | None = N
         raise ConfigError("the file must hold a mapping with robot, path and planner sections")
     for key in raw:
         if key not in ("robot", "path", "planner"):
-            near = difflib.get_close_matches(str(key), ("robot", "path", "planner"), n=1)
-            hint = f" (did you mean '{near[0]}'?)" if near else ""
+            hint = did_you_mean(key, ("robot", "path", "planner"))
             raise ConfigError(f"{key}: unknown section{hint}; a config has robot, path and planner")
     rsec = validate_section("robot", raw.get("robot"), ROBOT_FIELDS)
     psec = validate_section("path", raw.get("path"), PATH_FIELDS)
@@ -154,5 +151,5 @@ def _path(sec: dict, robot: Robot, q_init: np.ndarray) -> TimedPath:
     placement = robot.frame_placement(q_init)
     start = robot.task_vector(placement)[: 2 if robot.task == "xy" else 3]
     geometry = build_geometry(sec, start)
-    orientation = pin.log3(placement.rotation) if robot.task == "pose" else None
+    orientation = robot.task_vector(placement)[3:] if robot.task == "pose" else None
     return TimedPath(geometry, sec["duration"], orientation)

@@ -17,6 +17,14 @@ class PmkeError(Exception):
         super().__init__(" ".join(str(message).split()))
 
 
+def did_you_mean(word: str, choices) -> str:
+    """`` (did you mean 'x'?)`` for the nearest of ``choices``, or an empty string."""
+    import difflib
+
+    near = difflib.get_close_matches(str(word), list(choices), n=1, cutoff=0.5)
+    return f" (did you mean '{near[0]}'?)" if near else ""
+
+
 class ConfigError(PmkeError):
     """A YAML run configuration is missing, malformed or invalid."""
 

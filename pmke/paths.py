@@ -113,6 +113,10 @@ class TimedPath:
     duration: float
     orientation: np.ndarray | None = None
 
+    def steps(self, dt: float) -> int:
+        """Number of IK steps N = T / dt (the config checks it is whole)."""
+        return int(round(self.duration / dt))
+
     def sample(self, t: np.ndarray | float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Task-space reference x, xd, xdd at times ``t`` (s); shapes (k, m)."""
         t = np.atleast_1d(np.asarray(t, dtype=float))

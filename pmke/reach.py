@@ -46,7 +46,7 @@ def reach(robot: Robot, q: np.ndarray) -> tuple[np.ndarray, float]:
 def check_reachable(robot: Robot, path: TimedPath, q_init: np.ndarray, dt: float) -> None:
     """Raise :class:`PathError` at the first IK sample whose reference lies beyond reach."""
     centre, radius = reach(robot, q_init)
-    t = np.arange(int(round(path.duration / dt)) + 1) * dt
+    t = np.arange(path.steps(dt) + 1) * dt
     x = path.sample(t)[0]
     dims = 2 if robot.task == "xy" else 3
     dist = np.linalg.norm(x[:, :dims] - centre[:dims], axis=1)

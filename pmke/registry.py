@@ -11,7 +11,7 @@ import importlib.metadata
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .exceptions import RobotError
+from .exceptions import RobotError, did_you_mean
 
 _SHARE = "cmeel.prefix/share"
 
@@ -75,11 +75,7 @@ def lookup(name: str) -> ArmEntry:
     """The registry entry for an arm name (case-insensitive)."""
     entry = ARMS.get(name.lower())
     if entry is None:
-        import difflib
-
-        near = difflib.get_close_matches(name.lower(), ARMS, n=1)
-        hint = f" (did you mean '{near[0]}'?)" if near else ""
-        raise RobotError(f"unknown robot name '{name}'{hint}; known: {', '.join(ARMS)}")
+        raise RobotError(f"unknown robot name '{name}'{did_you_mean(name.lower(), ARMS)}; known: {', '.join(ARMS)}")
     return entry
 
 

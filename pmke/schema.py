@@ -7,14 +7,13 @@ unknown keys (with the nearest valid name), wrong types, impossible values.
 
 from __future__ import annotations
 
-import difflib
 import math
 import re
 from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
-from .exceptions import ConfigError
+from .exceptions import ConfigError, did_you_mean
 
 _MISSING = object()
 _FLOAT = re.compile(r"[-+]?(\d+\.?\d*|\.\d+)[eE][-+]?\d+")
@@ -105,9 +104,7 @@ def validate_section(where: str, raw: Any, fields: dict[str, Field]) -> dict[str
         raise ConfigError(f"{where}: expected a mapping, got {type(raw).__name__}")
     for key in raw:
         if key not in fields:
-            near = difflib.get_close_matches(str(key), fields, n=1, cutoff=0.5)
-            hint = f" (did you mean '{near[0]}'?)" if near else ""
-            raise ConfigError(f"{where}.{key}: unknown key{hint}")
+            raise ConfigError(f"{where}.{key}: unknown key{did_you_mean(key, fields)}")
     out: dict[str, Any] = {}
     for key, f in fields.items():
         if key not in raw or raw[key] is None:
@@ -117,8 +114,7 @@ def validate_section(where: str, raw: Any, fields: dict[str, Field]) -> dict[str
             continue
         value = _coerce(f"{where}.{key}", f.kind, raw[key])
         if f.choices and value not in f.choices:
-            near = difflib.get_close_matches(str(value), f.choices, n=1)
-            hint = f" (did you mean '{near[0]}'?)" if near else ""
+            hint = did_you_mean(value, f.choices)
             raise ConfigError(f"{where}.{key}: '{value}' is not one of {', '.join(f.choices)}{hint}")
         problem = f.check(value) if f.check else None
         if problem:

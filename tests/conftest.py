@@ -28,6 +28,15 @@ def result(name: str, planner: str) -> pmke.Result:
     return pmke.plan(config(name), planner)
 
 
+@cache
+def plain_lsv(name: str) -> pmke.Result:
+    """The paper's LSV: the plain pseudoinverse, undamped where it meets a singularity."""
+    cfg = config(name)
+    plain = pmke.config_from_dict(
+        {**{k: cfg.data[k] for k in ("robot", "path")}, "planner": dict(cfg.data["planner"], singular_threshold=1e-4)})
+    return pmke.plan(plain, "lsv")
+
+
 @pytest.fixture
 def paper_robot() -> pmke.Robot:
     return pmke.load_robot(str(URDF), ee_frame="ee", task="xy")

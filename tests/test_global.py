@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import URDF, config, result
+from conftest import URDF, config, plain_lsv, result
 
 import pmke
 
@@ -38,10 +38,7 @@ def test_global_over_lsv_is_at_least_the_papers(sim):
 
 def test_sim3_against_the_papers_plain_pseudoinverse():
     """The paper's LSV met the singularity undamped: against that LSV the ratio is the paper's or better."""
-    cfg = config("sim3")
-    plain = pmke.config_from_dict(
-        {**{k: cfg.data[k] for k in ("robot", "path")}, "planner": dict(cfg.data["planner"], singular_threshold=1e-4)})
-    assert result("sim3", "global").kinetic_energy_integral / pmke.plan(plain, "lsv").kinetic_energy_integral <= 0.281
+    assert result("sim3", "global").kinetic_energy_integral / plain_lsv("sim3").kinetic_energy_integral <= 0.281
 
 
 def test_motion_and_info_are_complete():

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import config, result
+from conftest import plain_lsv, result
 
 import pmke
 
@@ -29,17 +29,8 @@ def test_pmke_beats_lsv_by_the_papers_margin(sim):
     assert ratio <= PAPER_RATIO[sim]
 
 
-@pytest.fixture(scope="module")
-def plain_lsv_sim3():
-    """The paper's LSV: the plain pseudoinverse, no damping at the singular crossing."""
-    cfg = config("sim3")
-    plain = pmke.config_from_dict(
-        {**{k: cfg.data[k] for k in ("robot", "path")}, "planner": dict(cfg.data["planner"], singular_threshold=1e-4)})
-    return pmke.plan(plain, "lsv")
-
-
-def test_pmke_beats_the_plain_pseudoinverse_on_sim3_by_the_papers_margin(plain_lsv_sim3):
-    ratio = result("sim3", "pmke").kinetic_energy_integral / plain_lsv_sim3.kinetic_energy_integral
+def test_pmke_beats_the_plain_pseudoinverse_on_sim3_by_the_papers_margin():
+    ratio = result("sim3", "pmke").kinetic_energy_integral / plain_lsv("sim3").kinetic_energy_integral
     assert ratio <= PAPER_RATIO["sim3"]
 
 

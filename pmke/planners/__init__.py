@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..exceptions import ConfigError
+from ..exceptions import ConfigError, did_you_mean
 from ..robot import Robot
 from ..schema import Field
 from .base import COMMON_FIELDS, Planner, Tracker, run_tracking
@@ -24,10 +24,7 @@ def planner_fields() -> dict[str, Field]:
 def check_name(name: str) -> type:
     """The planner class called ``name``, or a ConfigError with the nearest name."""
     if name not in PLANNERS:
-        import difflib
-
-        near = difflib.get_close_matches(name, PLANNERS, n=1)
-        hint = f" (did you mean '{near[0]}'?)" if near else ""
+        hint = did_you_mean(name, PLANNERS)
         raise ConfigError(f"planner.name: unknown planner '{name}'{hint}; known: {', '.join(PLANNERS)}")
     return PLANNERS[name]
 

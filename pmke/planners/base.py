@@ -70,7 +70,7 @@ def run_tracking(
     ``secondary(i, q_i, qd_history)`` returns ``dq0`` for step i (or None);
     ``qd_history`` holds the velocities of the steps done so far.
     """
-    n_steps = int(round(path.duration / dt))
+    n_steps = path.steps(dt)
     t = np.arange(n_steps + 1) * dt
     x_ref = path.sample(t)[0]
     q = np.empty((n_steps + 1, robot.nv))

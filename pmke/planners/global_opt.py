@@ -109,7 +109,7 @@ class _Run:
         self.cfg, self.robot, self.path, self.q_init = cfg, robot, path, q_init
         self.t0 = time.perf_counter()
         self.deadline = self.t0 + cfg.time_limit
-        self.N = int(round(path.duration / cfg.dt))
+        self.N = path.steps(cfg.dt)
         self.t = np.arange(self.N + 1) * cfg.dt
         self.x_ref = path.sample(self.t)[0]
         # The coarse grid keeps every k-th sample, but never fewer than 100 steps.
