@@ -69,3 +69,16 @@ def test_a_clamped_joint_stays_at_its_limit():
     assert r.motion.q[:, 0].max() <= 0.01 + 1e-12
     assert r.metrics["max_limit_violation"] == 0.0
     assert r.max_tracking_error < 1e-5  # two free joints still hold the planar task
+
+
+def test_pmke_windows_respect_a_tight_limit():
+    """Joint 1 of the paper's arm capped at 0.3 rad on sim 3, where PMKE would take it to 0.53 rad."""
+    cfg = pmke.load_config(PAPER / "sim3.yaml")
+    free = pmke.plan(cfg, "pmke")
+    assert free.motion.q[:, 0].max() > 0.45
+    cfg.robot.joints[0] = cfg.robot.joints[0].__class__("joint1", "RZ", -6.28, 0.3, 10.0)
+    r = pmke.plan(cfg, "pmke")
+    assert r.motion.q[:, 0].max() <= 0.3 + 1e-12
+    assert r.metrics["max_limit_violation"] == 0.0
+    assert r.motion.info["failed_updates"] == 0
+    assert r.max_tracking_error < 1e-5 and not r.motion.singular

@@ -132,12 +132,7 @@ class _Predictor:
         times = t0 + cfg.prediction_step * np.arange(cfg.horizon + 1)
         targets = self.path.sample(times[1:])[0]
         problem = WindowProblem(robot, q, targets, cfg.prediction_step)
-        z0 = self._warm_start(q, times[1:], targets)
-        res = minimize(
-            problem.cost, z0, jac=True, method="SLSQP", bounds=Bounds(*problem.bounds()),
-            constraints=self._constraints(problem),
-            options={"maxiter": cfg.max_iterations, "ftol": 1e-10},
-        )
+        res = self._solve(problem, self._warm_start(q, times[1:], targets))
         feasible = np.all(np.isfinite(res.x)) and np.max(np.abs(problem.constraints(res.x))) < 1e-6
         if res.success and feasible:
             knots = problem.configurations(res.x)
@@ -148,14 +143,23 @@ class _Predictor:
             self.messages.append(f"t0 = {t0:.2f} s: {res.message}")
         self.times_ms.append((time.perf_counter() - start) * 1e3)
 
-    @staticmethod
-    def _constraints(problem: WindowProblem) -> list[dict]:
-        cons = [{"type": "eq", "fun": problem.constraints, "jac": problem.constraints_jacobian}]
+    def _solve(self, problem: WindowProblem, z0: np.ndarray):
+        """SLSQP on eq. (4). The limits are rarely active, so solve without them first and
+        add the bounds and speed inequalities only when that answer breaks one."""
+        eq = {"type": "eq", "fun": problem.constraints, "jac": problem.constraints_jacobian}
+        options = {"maxiter": self.cfg.max_iterations, "ftol": 1e-10}
+        res = minimize(problem.cost, z0, jac=True, method="SLSQP", constraints=[eq], options=options)
+        lo, hi = problem.bounds()
         speed = problem.speed_constraints()
+        inside = np.all(res.x >= lo) and np.all(res.x <= hi)
         if speed is not None:
             G, b = speed
-            cons.append({"type": "ineq", "fun": lambda z: G @ z + b, "jac": lambda z: G})
-        return cons
+            inside = inside and np.all(G @ res.x + b >= 0)
+        if res.success and inside:
+            return res
+        cons = [eq] + ([{"type": "ineq", "fun": lambda z: G @ z + b, "jac": lambda z: G}] if speed else [])
+        return minimize(problem.cost, np.clip(z0, lo, hi), jac=True, method="SLSQP", bounds=Bounds(lo, hi),
+                        constraints=cons, options=options)
 
     def _warm_start(self, q: np.ndarray, times: np.ndarray, targets: np.ndarray) -> np.ndarray:
         """Previous prediction at the new sample times, projected onto the path."""

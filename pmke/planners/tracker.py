@@ -76,15 +76,23 @@ class Tracker:
     def solve(self, J: np.ndarray, e: np.ndarray, dq0: np.ndarray | None,
               lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, float, bool]:
         """dq = J^+ e + (I - J^+ J) dq0 inside [lo, hi]: (dq, sigma_min of J, damped?)."""
+        Jp, V, smin_full, damped_full = self.pinv(J)
+        dq = Jp @ e
+        if dq0 is not None:
+            dq += dq0 - (Jp @ (J @ dq0) if damped_full else V @ (V.T @ dq0))
+        if (dq <= hi).all() and (dq >= lo).all():  # the usual case: no joint at a limit
+            return dq, smin_full, damped_full
+        return self._clamped(J, e, dq0, lo, hi), smin_full, damped_full
+
+    def _clamped(self, J: np.ndarray, e: np.ndarray, dq0: np.ndarray | None,
+                 lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+        """The clamping loop: hold the worst violator at its bound, re-solve with the others."""
         n = J.shape[1]
         free = np.ones(n, bool)
         dq = np.zeros(n)
-        smin_full, damped_full = None, False
         for _ in range(n + 1):
             Jf = J[:, free]
-            Jp, V, smin, damped = self.pinv(Jf)
-            if smin_full is None:
-                smin_full, damped_full = smin, damped
+            Jp, V, _, damped = self.pinv(Jf)
             step = Jp @ (e - J[:, ~free] @ dq[~free])
             if dq0 is not None:
                 d0 = dq0[free]
@@ -98,7 +106,7 @@ class Tracker:
             free[j] = False
             if not free.any():
                 break
-        return np.clip(dq, lo, hi), smin_full, damped_full
+        return np.clip(dq, lo, hi)
 
     def step(self, q: np.ndarray, x_next: np.ndarray, dq0: np.ndarray | None = None) -> StepResult:
         """One IK step from ``q`` to the configuration that reaches ``x_next``."""
