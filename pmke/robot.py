@@ -205,17 +205,22 @@ class Robot:
         )
         return 0.5 * (v @ dtau_dq)
 
-    def mass_and_energy_gradient(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``M(q)`` and :meth:`energy_gradient` from one RNEA-derivatives pass.
+    def inertia_derivative(self, q: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``M(q)`` and ``d(M(q) a)/dq`` at fixed ``a`` from one RNEA-derivatives pass.
 
-        With zero velocity and gravity, ``d tau / d a`` is ``M(q)`` itself.
+        With zero velocity and gravity, ``tau = M(q) a``: ``d tau / d a`` is ``M`` itself.
         """
         dtau_dq, _, dtau_da = pin.computeRNEADerivatives(
-            self._model_no_gravity, self._data_no_gravity, self.to_pin(q), np.zeros(self.nv), v
+            self._model_no_gravity, self._data_no_gravity, self.to_pin(q), np.zeros(self.nv), a
         )
         M = dtau_da.copy()
         M[self._lower] = M.T[self._lower]
-        return M, 0.5 * (v @ dtau_dq)
+        return M, dtau_dq.copy()
+
+    def mass_and_energy_gradient(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``M(q)`` and :meth:`energy_gradient` from one RNEA-derivatives pass."""
+        M, D = self.inertia_derivative(q, v)
+        return M, 0.5 * (v @ D)
 
     def describe(self) -> dict:
         """Joints, limits, frames, DOF and the redundancy of each task space."""

@@ -29,46 +29,30 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-import pinocchio as pin
 from scipy.linalg import solveh_banded
 
 from ..robot import Robot
 
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _FD = 1e-6  # finite-difference step for second derivatives, rad
 _PENALTY = 100.0  # limit penalty weight in units of the stiffness M/dt of one step
 _MARGIN = 1e-3  # limit penalty starts this far inside a position limit (rad or m), this fraction below a speed limit
 
 
 class Kinematics:
-    """Pinocchio evaluations on private data (the Robot's own data stays untouched)."""
+    """The Robot's evaluations in the shape the whole-path solver uses, plus projection."""
 
     def __init__(self, robot: Robot) -> None:
         self.robot, self.n, self.m = robot, robot.nv, robot.m
-        self.model, self.data = robot.model, robot.model.createData()
-        self.model0 = pin.Model(robot.model)
-        self.model0.gravity = pin.Motion.Zero()
-        self.data0 = self.model0.createData()
-        self.zero = np.zeros(self.n)
+        self.mass = robot.mass_matrix
+        self.inertia_derivative = robot.inertia_derivative  # (M(q), d(M(q) a)/dq)
 
     def err_jac(self, q: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Task error x - x(q) and task Jacobian (m x n)."""
-        J = pin.computeFrameJacobian(self.model, self.data, self.robot.to_pin(q), self.robot.frame_id, _LWA)
-        pin.updateFramePlacement(self.model, self.data, self.robot.frame_id)
-        return self.robot.task_error(self.data.oMf[self.robot.frame_id], x), J[: self.m]
+        placement, J = self.robot.kinematics(q)
+        return self.robot.task_error(placement, x), J.copy()
 
     def jac(self, q: np.ndarray) -> np.ndarray:
-        J = pin.computeFrameJacobian(self.model, self.data, self.robot.to_pin(q), self.robot.frame_id, _LWA)
-        return J[: self.m]
-
-    def mass(self, q: np.ndarray) -> np.ndarray:
-        M = pin.crba(self.model, self.data, self.robot.to_pin(q))
-        return np.triu(M) + np.triu(M, 1).T
-
-    def inertia_derivative(self, q: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(M(q), D = d(M(q) a)/dq at fixed a): RNEA derivatives with zero velocity and gravity."""
-        D, _, M = pin.computeRNEADerivatives(self.model0, self.data0, self.robot.to_pin(q), self.zero, a)
-        return np.triu(M) + np.triu(M, 1).T, D.copy()
+        return self.robot.kinematics(q)[1].copy()
 
     def project(self, q: np.ndarray, x: np.ndarray, iters: int = 15, tol: float = 1e-11,
                 max_step: float = 0.5) -> tuple[np.ndarray, bool]:
