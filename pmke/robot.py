@@ -172,6 +172,24 @@ class Robot:
         """Task Jacobian: d x / d q, world-aligned, (m x nv)."""
         return self.kinematics(q)[1].copy()
 
+    def project(self, q: np.ndarray, x: np.ndarray, iters: int = 15, tol: float = 1e-11,
+                max_step: float = 0.5) -> tuple[np.ndarray, bool]:
+        """Gauss-Newton onto ``x(q) = x`` by minimum-norm steps of at most ``max_step`` rad.
+
+        Returns the configuration and whether the task error fell below 1e-9.
+        """
+        q = np.array(q, float)
+        for _ in range(iters):
+            placement, J = self.kinematics(q)
+            e = self.task_error(placement, x)
+            if np.max(np.abs(e)) < tol:
+                return q, True
+            step = J.T @ np.linalg.solve(J @ J.T + 1e-12 * np.eye(len(e)), e)
+            norm = float(np.linalg.norm(step))
+            q = q + (step * (max_step / norm) if norm > max_step else step)
+        e = self.task_error(self.kinematics(q)[0], x)
+        return q, bool(np.all(np.isfinite(q)) and np.max(np.abs(e)) < 1e-9)
+
     def task_error(self, placement: pin.SE3, x_ref: np.ndarray) -> np.ndarray:
         """``x_ref - x``; for ``pose`` the orientation part is ``log3(R_ref R^T)``."""
         p = placement.translation
@@ -196,14 +214,9 @@ class Robot:
     def energy_gradient(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """``d/dq (1/2 v^T M(q) v)`` at fixed ``v``, J/rad.
 
-        RNEA with zero velocity and gravity gives ``tau = M(q) a``; its derivative
-        with ``a = v`` is ``d(M v)/dq``, and ``v^T`` of that, halved, is the gradient.
+        ``v^T d(M v)/dq`` (:meth:`inertia_derivative`), halved.
         """
-        zero = np.zeros(self.nv)
-        dtau_dq, _, _ = pin.computeRNEADerivatives(
-            self._model_no_gravity, self._data_no_gravity, self.to_pin(q), zero, v
-        )
-        return 0.5 * (v @ dtau_dq)
+        return self.mass_and_energy_gradient(q, v)[1]
 
     def inertia_derivative(self, q: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``M(q)`` and ``d(M(q) a)/dq`` at fixed ``a`` from one RNEA-derivatives pass.

@@ -163,18 +163,11 @@ class _Predictor:
 
     def _warm_start(self, q: np.ndarray, times: np.ndarray, targets: np.ndarray) -> np.ndarray:
         """Previous prediction at the new sample times, projected onto the path."""
-        tracker = Tracker(self.robot, self.cfg.singular_threshold, corrections=0)
         guesses, prev = [], q
         for t, x in zip(times, targets, strict=True):
             guess = self.spline(min(t, self.spline.x[-1])) if self.spline is not None else prev
-            for _ in range(8):
-                placement, J = self.robot.kinematics(guess)
-                e = self.robot.task_error(placement, x)
-                if np.max(np.abs(e)) < 1e-10:
-                    break
-                guess = guess + tracker.pinv(J)[0] @ e
-            guesses.append(guess)
-            prev = guess
+            prev = self.robot.project(guess, x, iters=8, tol=1e-10)[0]  # a guess: SLSQP finishes the job
+            guesses.append(prev)
         return np.concatenate(guesses)
 
     def info(self) -> dict:

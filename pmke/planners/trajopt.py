@@ -45,6 +45,7 @@ class Kinematics:
         self.robot, self.n, self.m = robot, robot.nv, robot.m
         self.mass = robot.mass_matrix
         self.inertia_derivative = robot.inertia_derivative  # (M(q), d(M(q) a)/dq)
+        self.project = robot.project
 
     def err_jac(self, q: np.ndarray, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Task error x - x(q) and task Jacobian (m x n)."""
@@ -53,20 +54,6 @@ class Kinematics:
 
     def jac(self, q: np.ndarray) -> np.ndarray:
         return self.robot.kinematics(q)[1].copy()
-
-    def project(self, q: np.ndarray, x: np.ndarray, iters: int = 15, tol: float = 1e-11,
-                max_step: float = 0.5) -> tuple[np.ndarray, bool]:
-        """Gauss-Newton (minimum-norm steps, each at most ``max_step``) onto x(q) = x."""
-        q = np.array(q, float)
-        for _ in range(iters):
-            e, J = self.err_jac(q, x)
-            if np.max(np.abs(e)) < tol:
-                return q, True
-            step = J.T @ np.linalg.solve(J @ J.T + 1e-12 * np.eye(len(e)), e)
-            norm = float(np.linalg.norm(step))
-            q = q + (step * (max_step / norm) if norm > max_step else step)
-        e, _ = self.err_jac(q, x)
-        return q, bool(np.all(np.isfinite(q)) and np.max(np.abs(e)) < 1e-9)
 
 
 @dataclass

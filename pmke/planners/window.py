@@ -10,7 +10,7 @@ with M evaluated at the midpoint qm_k = (q_{k-1} + q_k) / 2 (second-order
 accurate; the paper writes M_i(q_i)). J s. Constraints: the end effector on the
 reference at every sample, ``x_ref(t0 + k dT) - x(q_k) = 0``.
 Derivatives are analytic: dM/dq through Pinocchio's RNEA derivatives
-(:meth:`Robot.energy_gradient`), constraint Jacobians from the task Jacobian
+(:meth:`Robot.mass_and_energy_gradient`), constraint Jacobians from the task Jacobian
 (with ``Jlog3`` for orientation rows).
 """
 
