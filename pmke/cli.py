@@ -57,7 +57,8 @@ def _cmd_bench(args: argparse.Namespace) -> None:
     from .bench import bench, format_bench
     from .compare import default_configs
 
-    print(format_bench(bench(args.config or default_configs()[0], repeat=args.repeat)))
+    for config in args.config or default_configs()[:1]:
+        print(format_bench(bench(config, repeat=args.repeat, with_global=args.with_global)))
 
 
 def _cmd_robots(args: argparse.Namespace) -> None:
@@ -111,8 +112,9 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("--out", default="runs/compare", help="output folder (default: runs/compare)")
     c.set_defaults(func=_cmd_compare)
 
-    b = sub.add_parser("bench", help="time PMKE per window and per run against LSV (not a test)")
-    b.add_argument("config", nargs="?", help="YAML config (default: the paper's sim 1)")
+    b = sub.add_parser("bench", help="time PMKE per window and per run, and GLOBAL, against LSV (not a test)")
+    b.add_argument("config", nargs="*", help="YAML configs (default: the paper's sim 1)")
+    b.add_argument("--global", dest="with_global", action="store_true", help="time one GLOBAL run too")
     b.add_argument("--repeat", type=_positive_int, default=7, help="runs per planner; medians are reported")
     b.set_defaults(func=_cmd_bench)
 

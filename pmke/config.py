@@ -177,7 +177,8 @@ def _whole_steps(duration: float, dt: float) -> int:
 def _own_settings(name: str) -> dict[str, Field]:
     """Schema fields of planner ``name``'s own settings (not the shared ones; types from the annotations)."""
     kinds = {"float": "float", "int": "int", "str": "str", "bool": "bool"}
-    return {f.name: Field(kinds[str(f.type)], None, choices=tuple(COSTS) if f.name == "cost" else ())
+    return {f.name: Field(kinds[str(f.type).removesuffix(" | None")], None,
+                          choices=tuple(COSTS) if f.name == "cost" else ())
             for f in dataclasses.fields(PLANNERS[name].Settings) if f.name not in SHARED_SETTINGS}
 
 

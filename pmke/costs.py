@@ -67,8 +67,13 @@ class Cost(ABC):
         """``L(q, v)``, in :attr:`rate_unit`."""
 
     @abstractmethod
-    def derivatives(self, model: ArmModel, q: np.ndarray, v: np.ndarray, hessian: bool = False) -> RateDerivatives:
-        """``L`` with its gradient, and with its Hessian blocks when ``hessian``."""
+    def derivatives(self, model: ArmModel, q: np.ndarray, v: np.ndarray, hessian: bool = False,
+                    qq: bool = True) -> RateDerivatives:
+        """``L`` with its gradient, and with its Hessian blocks when ``hessian``.
+
+        ``qq`` False leaves ``d2L/dq2`` zero (second order in the speed; a Gauss-Newton
+        Hessian for solvers that iterate anyway, saving its finite differences).
+        """
 
     def curvature(self, model: ArmModel, q: np.ndarray) -> float:
         """A typical diagonal entry of ``d2L/dv2`` at ``q`` (at rest): the scale optimisers and penalties use."""
@@ -101,13 +106,15 @@ class VelocityMetricCost(Cost):
     def curvature(self, model: ArmModel, q: np.ndarray) -> float:
         return float(np.mean(np.diag(self.metric(model, q))))
 
-    def derivatives(self, model: ArmModel, q: np.ndarray, v: np.ndarray, hessian: bool = False) -> RateDerivatives:
+    def derivatives(self, model: ArmModel, q: np.ndarray, v: np.ndarray, hessian: bool = False,
+                    qq: bool = True) -> RateDerivatives:
         W, D = self.metric_derivative(model, q, v)
         Wv = W @ v
         Lq = 0.5 * (v @ D)
         if not hessian:
             return RateDerivatives(0.5 * float(v @ Wv), Lq, Wv)
-        return RateDerivatives(0.5 * float(v @ Wv), Lq, Wv, self._rate_qq(model, q, v, Lq), D.T, W)
+        Lqq = self._rate_qq(model, q, v, Lq) if qq else np.zeros((len(q), len(q)))
+        return RateDerivatives(0.5 * float(v @ Wv), Lq, Wv, Lqq, D.T, W)
 
     def _rate_qq(self, model: ArmModel, q: np.ndarray, v: np.ndarray, Lq: np.ndarray) -> np.ndarray:
         """``d2L/dq2`` at fixed v, by forward differences of the analytic gradient."""
@@ -200,17 +207,17 @@ def stage(cost: Cost, model: ArmModel, q0: np.ndarray, q1: np.ndarray, h: float,
 
 
 def stage_derivatives(cost: Cost, model: ArmModel, q0: np.ndarray, q1: np.ndarray, h: float, a: float = 0.0,
-                      hessian: bool = False) -> StageDerivatives:
+                      hessian: bool = False, qq: bool = True) -> StageDerivatives:
     """:func:`stage` with its derivatives by the chain rule.
 
     With ``c0 = 1 - a``, ``c1 = a`` (dp/dq) and ``s0 = -1``, ``s1 = 1`` (h dv/dq),
     ``dS/dq_i = h c_i L_q + s_i L_v`` and
     ``d2S/dq_i dq_j = h c_i c_j L_qq + c_i s_j L_qv + s_i c_j L_qv^T + s_i s_j L_vv / h``.
     The Jacobians of integrate/difference are taken as the identity, exact on the
-    Euclidean chart of a fixed-base arm.
+    Euclidean chart of a fixed-base arm. ``qq``: see :meth:`Cost.derivatives`.
     """
     p, v = _point_and_speed(model, q0, q1, h, a)
-    r = cost.derivatives(model, p, v, hessian)
+    r = cost.derivatives(model, p, v, hessian, qq)
     c0, c1 = 1.0 - a, a
     g0, g1 = h * c0 * r.q - r.v, h * c1 * r.q + r.v
     if not hessian:

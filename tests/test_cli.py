@@ -71,8 +71,9 @@ def test_bench_reports_ratios():
     from pmke.bench import bench, format_bench
 
     b = bench(PAPER / "sim1.yaml", repeat=1)
-    assert b["updates"] == 17 and b["pmke_over_lsv"] > 0
-    assert "PMKE / LSV" in format_bench(b)
+    assert b["updates"] == {"pmke_paper": 17, "pmke": 20} and b["over_lsv"]["pmke"] > 0
+    text = format_bench(b)
+    assert "LSV IK steps" in text and "improved PMKE" in text and "paper PMKE" in text
 
 
 def test_plan_accepts_a_path_and_a_planner_override():
@@ -102,7 +103,8 @@ def test_a_result_echoes_the_resolved_config_of_its_own_planner_only(tmp_path, c
     assert echo["planner"] == {"name": "lsv", "dt": 0.01, "lsv": {"singular_threshold": 0.01, "corrections": 1}}
     assert echo["robot"]["ee_frame"] == "ee" and echo["robot"]["locked_joints"] == []
     pm = pmke.plan(PAPER / "sim1.yaml").config["planner"]
-    assert set(pm) == {"name", "dt", "pmke"} and pm["pmke"]["horizon"] == 2 and pm["pmke"]["cost"] == "kinetic_energy"
+    assert set(pm) == {"name", "dt", "pmke_paper"} and pm["pmke_paper"]["horizon"] == 2
+    assert pm["pmke_paper"]["cost"] == "kinetic_energy" and pm["pmke_paper"]["method"] == "paper"
     panda = pmke.plan(ARMS / "panda_line.yaml", "lsv").config["robot"]  # defaults filled in from the registry
     assert panda["ee_frame"] == "panda_hand_tcp" and panda["locked_joints"] == ["panda_finger_joint1",
                                                                                "panda_finger_joint2"]

@@ -31,7 +31,8 @@ def _set(section: str, key: str, value):
 
 def _pmke(key: str, value):
     def edit(cfg):
-        cfg["planner"]["pmke"][key] = value
+        cfg["planner"]["name"] = "pmke"  # checked when pmke is the planner to run
+        cfg["planner"].setdefault("pmke", {})[key] = value
     return edit
 
 
@@ -220,7 +221,7 @@ def test_yaml_11_exponent_numbers_are_numbers(tmp_path):
 
     cfg = write_config(tmp_path, text=(PAPER / "sim1.yaml").read_text().replace(
         "horizon: 2", "horizon: 2\n    singular_threshold: 1e-2").replace("../../robots", str(URDF.parent)))
-    assert pmke.load_config(cfg).settings("pmke").singular_threshold == 0.01
+    assert pmke.load_config(cfg).settings("pmke_paper").singular_threshold == 0.01
 
 
 def test_a_joint_locked_twice_is_locked_once():

@@ -21,6 +21,7 @@ planner_params = st.fixed_dictionaries({
     "horizon": st.integers(1, 3),
     "prediction_step": st.sampled_from([0.5, 1.0, 1.5]),
     "update_interval": st.sampled_from([0.1, 0.25, 0.5]),
+    "method": st.sampled_from(["paper", "improved"]),
 })
 
 
@@ -94,7 +95,8 @@ def test_random_paths_on_the_paper_arm(q2, q3, angle, length, circle, clockwise,
 def test_random_paths_on_panda(dq, direction, length, circle, params, planner):
     assume(np.linalg.norm(direction) > 0.2)
     q0 = np.array([0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5707, 0.785398]) + dq
-    n = np.cross(direction, [0.0, 0.0, 1.0]) if abs(direction[2]) < 0.9 else np.cross(direction, [1.0, 0, 0])
+    unit = np.asarray(direction) / np.linalg.norm(direction)  # the normal must not be parallel to it
+    n = np.cross(unit, [0.0, 0.0, 1.0]) if abs(unit[2]) < 0.9 else np.cross(unit, [1.0, 0, 0])
     path = ({"type": "circle", "radius": length / 3, "center_direction": direction, "normal": n.tolist()}
             if circle else {"type": "line", "direction": direction, "length": length})
     raw = {"robot": {"name": "panda", "task": "xyz", "q_init": q0.tolist()},
@@ -113,7 +115,8 @@ VALID["robot"]["urdf"] = str(URDF)
 KEYS = [(s, k) for s in ("robot", "path", "planner") for k in VALID[s]] + [
     ("planner", "horizon"), ("planner", "lsv"), ("planner", "global"), ("path", "radius"), ("path", "points"),
     ("path", "normal"), ("path", "center_offset"), ("path", "center_direction"), ("path", "turns"),
-    ("robot", "locked_joints")] + [("planner.pmke", k) for k in ("horizon", "corrections", "cost", "dt", "speed")]
+    ("robot", "locked_joints")] + [("planner.pmke_paper", k) for k in (
+        "horizon", "corrections", "cost", "dt", "speed", "method", "steering")]
 
 
 def _one_line_error(fn) -> None:

@@ -63,7 +63,7 @@ def test_an_invalid_run_is_written_and_exits_3(tmp_path, cli):
     raw = yaml.safe_load((PAPER / "sim1.yaml").read_text())
     raw["robot"]["urdf"] = str(URDF)
     raw["path"].update(length=0.3, duration=0.5)  # far too fast for 5 rad/s^2
-    raw["planner"]["pmke"].update(prediction_step=0.1, update_interval=0.1)
+    raw["planner"].setdefault("pmke", {}).update(prediction_step=0.1, update_interval=0.1)
     (tmp_path / "fast.yaml").write_text(yaml.safe_dump(raw))
     out = tmp_path / "out"
     proc = cli("run", str(tmp_path / "fast.yaml"), "--planner", "lsv", "--out", str(out))

@@ -13,9 +13,9 @@ path:
   clockwise: true
   duration: 10.0
 planner:
-  name: pmke                 # what `pmke run` uses; `pmke compare` runs any planner on this config
+  name: pmke_paper           # what `pmke run` uses: the paper's PMKE; `pmke compare` runs any planner
   dt: 0.01                   # IK step, s, shared by every planner
-  pmke:                      # the paper's Table 2
+  pmke_paper:                # PMKE as the paper has it, Table 1 and Table 2 (pmke: the improved PMKE)
     prediction_step: 1.0     # dT, s
     horizon: 2               # h
     update_interval: 0.5     # I, s

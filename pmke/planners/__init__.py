@@ -10,10 +10,11 @@ from ..exceptions import PlannerError, did_you_mean
 from .base import Planner, Progress, Tracker, run_tracking
 from .global_opt import GlobalOptimum
 from .lsv import LSV
-from .pmke import PMKE
-from .settings import GlobalSettings, LSVSettings, PMKESettings, TrackerSettings
+from .pmke import PMKE, PaperPMKE
+from .settings import GlobalSettings, LSVSettings, PMKESettings, TrackerSettings, WPinvSettings
+from .wpinv import WeightedPinv
 
-PLANNERS: dict[str, type[Planner]] = {cls.name: cls for cls in (LSV, PMKE, GlobalOptimum)}
+PLANNERS: dict[str, type[Planner]] = {cls.name: cls for cls in (LSV, WeightedPinv, PMKE, PaperPMKE, GlobalOptimum)}
 
 SHARED_SETTINGS = ("dt",)  # one value for every planner of a config: they plan on one time grid
 
@@ -31,5 +32,5 @@ def make_planner(name: str, settings: TrackerSettings | None = None, progress: P
 
 
 __all__ = ["PLANNERS", "SHARED_SETTINGS", "GlobalOptimum", "GlobalSettings", "LSV", "LSVSettings", "PMKE",
-           "PMKESettings", "Planner", "Progress", "Tracker", "TrackerSettings", "make_planner", "planner_class",
-           "run_tracking"]
+           "PMKESettings", "PaperPMKE", "Planner", "Progress", "Tracker", "TrackerSettings", "WPinvSettings",
+           "WeightedPinv", "make_planner", "planner_class", "run_tracking"]

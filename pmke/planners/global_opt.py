@@ -8,8 +8,8 @@ Problem, on the IK grid t_i = i dt, i = 0..N, for the chosen cost (J s for kinet
 the end free; the very figure :mod:`pmke.metrics` reports. This module
 orchestrates three stages:
 
-1. starts: LSV, PMKE, the cost-weighted pseudoinverse (for kinetic energy the
-   inertia-weighted one, the instantaneous minimum), ``random_starts`` motions
+1. starts: LSV, PMKE (improved), WPINV (the cost-weighted pseudoinverse, for
+   kinetic energy the inertia-weighted one, the instantaneous minimum), ``random_starts`` motions
    drifting in the null space toward random configurations, and, for one degree of
    redundancy, the self-motion sweep of :mod:`pmke.planners.selfmotion`;
 2. every start is polished on a coarse grid (every ``coarse_factor``-th sample) by
@@ -35,8 +35,9 @@ from ..paths import TimedPath
 from .base import Planner, Tracker, run_tracking
 from .pmke import PMKE
 from .selfmotion import dp_sweep, knot_energy
-from .settings import GlobalSettings, PMKESettings
+from .settings import GlobalSettings, PMKESettings, WPinvSettings
 from .trajopt import PathProblem
+from .wpinv import WeightedPinv
 
 
 class GlobalOptimum(Planner):
@@ -92,18 +93,6 @@ class _Run:
         return PMKESettings(dt=cfg.dt, singular_threshold=cfg.singular_threshold, corrections=cfg.corrections,
                             cost=cfg.cost)
 
-    def _weighted(self, i: int, q: np.ndarray, _hist: np.ndarray) -> np.ndarray:
-        """Null-space term turning the LSV step into the W-weighted one, W^-1 J'(J W^-1 J')^-1 e.
-
-        W is the cost's metric (the inertia matrix for kinetic energy).
-        """
-        robot = self.robot
-        placement, J = robot.kinematics(q)
-        e = robot.task_error(placement, self.x_ref[i + 1])
-        W = np.linalg.inv(self.cost.metric(robot, q))
-        dq_w = W @ J.T @ np.linalg.lstsq(J @ W @ J.T, e, rcond=1e-10)[0]
-        return dq_w - np.linalg.lstsq(J, e, rcond=1e-10)[0]
-
     def _drift(self, target: np.ndarray) -> Callable:
         """Null-space drift toward ``target`` with time constant T/3: a differently shaped start."""
         rate = 3.0 * self.cfg.dt / self.path.duration
@@ -122,7 +111,9 @@ class _Run:
         if redundancy(robot) == 1 and metric:
             out.append(("dp", self._dp))
         if metric:
-            out.append(("weighted", lambda: self._tracked(self._weighted)))
+            wpinv = WeightedPinv(WPinvSettings(dt=cfg.dt, singular_threshold=cfg.singular_threshold,
+                                               corrections=cfg.corrections, cost=cfg.cost))
+            out.append(("wpinv", lambda: wpinv.plan(robot, self.path, self.q_init).q))
         lo, hi = self.box()
         targets = np.random.default_rng(0).uniform(lo, hi, size=(cfg.random_starts, robot.nv))
         out += [(f"random{k + 1}", lambda g=g: self._tracked(self._drift(g))) for k, g in enumerate(targets)]

@@ -1,9 +1,10 @@
-"""PMKE: Predictive Minimization of Kinetic Energy (paper Table 1).
+"""PMKE: Predictive Minimization of Kinetic Energy (paper Table 1), and its improved form.
 
 Every ``update_interval`` I (s), from the arm's current state at t0:
 
 4-5. solve eq. (4) on the window t0, t0 + dT, ..., t0 + h dT
-     (:class:`~pmke.planners.window.WindowProblem`, SLSQP, warm-started from the
+     (:class:`~pmke.planners.window.WindowProblem`, by the structured SQP of
+     :mod:`~pmke.planners.windowsolve` or by SLSQP, warm-started from the
      previous prediction) for the predicted configurations;
 6.   fit the prediction spline (:func:`~pmke.spline.fit_prediction_spline`)
      through them, matching the arm's velocity and acceleration at t0;
@@ -11,6 +12,15 @@ Every ``update_interval`` I (s), from the arm's current state at t0:
      ``qd0 = (q_prediction(t_{i+1}) - q_i) / dt``;
 8-10. repeat until the time left equals the prediction window h dT; the last
      steps follow the last prediction.
+
+``method: improved`` (the default) differs in three ways, each measured in
+docs/pmke.md: the step of 7 is taken in the cost's metric (``steering:
+metric``: the tracker minimises ``(dq - dq0)' M (dq - dq0)``, so with no
+prediction it is the inertia-weighted step); the window is longer (h = 6,
+6 s); and the updates go on to the end of the path with the window cut at T
+(``receding_end``), its last span shorter, so the spline's rest at the window's
+end is the path's own rest. Each window still uses the path only up to
+``t0 + h dT``: the planner stays online.
 
 A window whose optimiser fails (or returns an infeasible point) keeps the
 previous prediction; the motion's diagnostics count such windows.
@@ -23,13 +33,16 @@ import time
 import numpy as np
 from scipy.optimize import Bounds, minimize
 
+from ..costs import get_cost
 from ..model import ArmModel, project
 from ..motion import Motion
 from ..paths import TimedPath
 from ..spline import fit_prediction_spline
 from .base import Planner, run_tracking
-from .settings import PMKESettings
+from .settings import PaperPMKESettings, PMKESettings
+from .tracker import Tracker
 from .window import WindowProblem
+from .windowsolve import solve_window
 
 
 class PMKE(Planner):
@@ -38,6 +51,13 @@ class PMKE(Planner):
     name = "pmke"
     Settings = PMKESettings
     needs_redundancy = True
+
+    def tracker(self, model: ArmModel) -> Tracker:
+        s = self.settings
+        if s.steering != "metric":
+            return super().tracker(model)
+        cost = get_cost(s.cost)
+        return Tracker(model, s.singular_threshold, s.corrections, dt=s.dt, metric=lambda q: cost.metric(model, q))
 
     def _plan(self, model: ArmModel, path: TimedPath, q_init: np.ndarray) -> Motion:
         state = _Predictor(self.settings, model, path)
@@ -50,6 +70,13 @@ class PMKE(Planner):
         return motion
 
 
+class PaperPMKE(PMKE):
+    """The paper's PMKE under its own name, so ``pmke compare`` can show it beside the improved one."""
+
+    name = "pmke_paper"
+    Settings = PaperPMKESettings
+
+
 class _Predictor:
     """The running state of one PMKE plan: current spline, counters, timings."""
 
@@ -57,7 +84,9 @@ class _Predictor:
         self.cfg, self.robot, self.path = cfg, robot, path
         self.every = int(round(cfg.update_interval / cfg.dt))
         self.window = cfg.horizon * cfg.prediction_step
-        self.last_start = path.duration - self.window
+        # the paper stops updating once the time left is the window; receding_end goes on while a
+        # window of at least dT / 4 is left
+        self.last_start = path.duration - (0.25 * cfg.prediction_step if cfg.receding_end else self.window)
         self.spline = None
         self.pred, self.pred_from = np.zeros((0, robot.nv)), 0
         self.times_ms: list[float] = []
@@ -86,9 +115,9 @@ class _Predictor:
         start = time.perf_counter()
         v0 = qd_hist[-1] if len(qd_hist) else np.zeros(robot.nv)
         a0 = (qd_hist[-1] - qd_hist[-2]) / cfg.dt if len(qd_hist) > 1 else np.zeros(robot.nv)
-        times = t0 + cfg.prediction_step * np.arange(cfg.horizon + 1)
+        times = self._window_times(t0)
         targets = self.path.sample(times[1:])[0]
-        problem = WindowProblem(robot, q, targets, cfg.prediction_step, cfg.cost)
+        problem = WindowProblem(robot, q, targets, np.diff(times), cfg.cost)
         res = self._solve(problem, self._warm_start(q, times[1:], targets))
         feasible = np.all(np.isfinite(res.x)) and np.max(np.abs(problem.constraints(res.x))) < 1e-6
         if res.success and feasible:
@@ -100,12 +129,27 @@ class _Predictor:
             self.messages.append(f"t0 = {t0:.2f} s: {res.message}")
         self.times_ms.append((time.perf_counter() - start) * 1e3)
 
+    def _window_times(self, t0: float) -> np.ndarray:
+        """t0, t0 + dT, ..., t0 + h dT; with receding_end cut at T (the last span shorter, at least dT / 4)."""
+        cfg, T = self.cfg, self.path.duration
+        times = t0 + cfg.prediction_step * np.arange(cfg.horizon + 1)
+        if not cfg.receding_end or times[-1] <= T + 1e-9:
+            return times
+        inside = times[1:][times[1:] < T - 0.25 * cfg.prediction_step]
+        return np.concatenate([[t0], inside, [T]])
+
     def _solve(self, problem: WindowProblem, z0: np.ndarray):
-        """SLSQP on eq. (4). The limits are rarely active, so solve without them first and
-        add the bounds and speed inequalities only when that answer breaks one."""
+        """Eq. (4). The limits are rarely active, so solve without them first (by the structured
+        SQP or SLSQP) and, only when that answer breaks one, again by SLSQP with the bounds
+        and speed inequalities."""
         eq = {"type": "eq", "fun": problem.constraints, "jac": problem.constraints_jacobian}
         options = {"maxiter": self.cfg.max_iterations, "ftol": 1e-10}
-        res = minimize(problem.objective, z0, jac=True, method="SLSQP", constraints=[eq], options=options)
+        if self.cfg.solver == "newton":
+            res = solve_window(problem, z0, max_iter=min(self.cfg.max_iterations, 40))
+            if not res.success:  # a hard window: SLSQP from the same start, before calling it failed
+                res = minimize(problem.objective, z0, jac=True, method="SLSQP", constraints=[eq], options=options)
+        else:
+            res = minimize(problem.objective, z0, jac=True, method="SLSQP", constraints=[eq], options=options)
         lo, hi = problem.bounds()
         speed = problem.speed_constraints()
         inside = np.all(res.x >= lo) and np.all(res.x <= hi)
@@ -119,11 +163,19 @@ class _Predictor:
                         constraints=cons, options=options)
 
     def _warm_start(self, q: np.ndarray, times: np.ndarray, targets: np.ndarray) -> np.ndarray:
-        """Previous prediction at the new sample times, projected onto the path."""
+        """Previous prediction at the new sample times; past its end (and at the first window),
+        each sample is the one before projected onto the path, so a start never jumps branch.
+
+        The previous prediction is near the path already and is not projected: the
+        solvers restore the constraints themselves.
+        """
+        end = self.spline.x[-1] if self.spline is not None else -np.inf
         guesses, prev = [], q
         for t, x in zip(times, targets, strict=True):
-            guess = self.spline(min(t, self.spline.x[-1])) if self.spline is not None else prev
-            prev = project(self.robot, guess, x, iters=8, tol=1e-10)[0]  # a guess: SLSQP finishes the job
+            if t <= end + 1e-9:
+                prev = self.spline(t)
+            else:
+                prev = project(self.robot, prev, x, iters=10, tol=1e-10)[0]
             guesses.append(prev)
         return np.concatenate(guesses)
 

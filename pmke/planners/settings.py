@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from ..costs import COSTS
+from ..costs import COSTS, VelocityMetricCost
 from ..exceptions import SettingsError
 
 MAX_HORIZON = 50  # window NLP size grows as h^2 n; beyond this a typo, not a plan
@@ -35,6 +35,14 @@ def _between(lo: int, hi: int):
 
 def _known_cost(v: str) -> str | None:
     return None if v in COSTS else f"'{v}' is not one of {', '.join(COSTS)}"
+
+
+def _metric_cost(v: str) -> str | None:
+    known = _known_cost(v)
+    if known or isinstance(COSTS[v], VelocityMetricCost):
+        return known
+    metric = [k for k, c in COSTS.items() if isinstance(c, VelocityMetricCost)]
+    return f"'{v}' has no instantaneous weighting (its rate is not 1/2 qd'W(q)qd); wpinv takes {', '.join(metric)}"
 
 
 def whole_multiple(value: float, step: float) -> int | None:
@@ -85,22 +93,78 @@ class LSVSettings(TrackerSettings):
     """LSV: the plain pseudoinverse; only the IK step's settings."""
 
 
+@dataclass(frozen=True)
+class WPinvSettings(TrackerSettings):
+    """WPINV: the cost-weighted pseudoinverse (the inertia-weighted one for kinetic energy)."""
+
+    cost: str = setting("kinetic_energy", "", "the cost whose rate each step minimises (a velocity metric)",
+                        _metric_cost)
+
+
 _COST = setting("kinetic_energy", "", "the cost minimised (see pmke.costs)", _known_cost)
+
+
+def _one_of(*choices: str):
+    return lambda v: None if v in choices else f"'{v}' is not one of {', '.join(choices)}"
+
+
+def _optional(check):
+    return lambda v: None if v is None else check(v)
+
+
+# What method: paper and method: improved mean where a PMKE setting is left out (None).
+PMKE_METHODS: dict[str, dict[str, Any]] = {
+    "paper": {"prediction_step": 1.0, "horizon": 2, "update_interval": 0.5, "steering": "euclidean",
+              "receding_end": False},
+    "improved": {"prediction_step": 1.0, "horizon": 6, "update_interval": 0.5, "steering": "metric",
+                 "receding_end": True},
+}
 
 
 @dataclass(frozen=True)
 class PMKESettings(TrackerSettings):
-    """PMKE, defaults from the paper's Table 2."""
+    """PMKE. ``method: paper`` is the paper's Table 1 with its Table 2's defaults;
+    ``method: improved`` (the default) changes the defaults marked "by method" (see docs/pmke.md).
+
+    A setting given explicitly wins over its method's default.
+    """
 
     cost: str = _COST
-    prediction_step: float = setting(1.0, "s", "dT, spacing of the predicted samples", _positive)
-    horizon: int = setting(2, "", "h, number of predicted samples; prediction window h dT", _between(1, MAX_HORIZON))
-    update_interval: float = setting(0.5, "s", "I, time between window optimisations", _positive)
-    max_iterations: int = setting(200, "", "SLSQP iteration cap per window", _at_least(1))
+    method: str = setting("improved", "", "improved (the default) or paper (the paper's Table 1 and 2 exactly)",
+                          _one_of(*PMKE_METHODS))
+    prediction_step: float | None = setting(None, "s", "dT, spacing of the predicted samples (by method: 1)",
+                                            _optional(_positive))
+    horizon: int | None = setting(None, "", "h, number of predicted samples; prediction window h dT "
+                                  "(by method: paper 2, improved 6)", _optional(_between(1, MAX_HORIZON)))
+    update_interval: float | None = setting(None, "s", "I, time between window optimisations (by method: 0.5)",
+                                            _optional(_positive))
+    steering: str | None = setting(
+        None, "", "null-space steering toward the prediction in the cost's metric (metric) or in joint space "
+        "(euclidean, the paper's eq. 2) (by method: paper euclidean, improved metric)",
+        _optional(_one_of("metric", "euclidean")))
+    receding_end: bool | None = setting(
+        None, "", "keep updating to the end of the path, the window cut at T (true), or follow the last "
+        "prediction once the time left is the window (false, the paper) (by method: paper false, improved true)")
+    solver: str = setting("newton", "", "window solver: newton (structured SQP) or slsqp (scipy)",
+                          _one_of("newton", "slsqp"))
+    max_iterations: int = setting(200, "", "iteration cap per window optimisation", _at_least(1))
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for name, value in PMKE_METHODS[self.method].items():
+            if getattr(self, name) is None:
+                object.__setattr__(self, name, value)  # frozen: resolved once, here
 
     def check_duration(self, duration: float) -> None:
         self.whole_steps("update_interval")
         self.whole_steps("prediction_step")
+
+
+@dataclass(frozen=True)
+class PaperPMKESettings(PMKESettings):
+    """PMKE as the paper has it: ``method: paper`` by default (Table 1, Table 2's values)."""
+
+    method: str = setting("paper", "", "paper (the default here) or improved", _one_of(*PMKE_METHODS))
 
 
 @dataclass(frozen=True)

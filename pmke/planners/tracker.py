@@ -26,13 +26,26 @@ clamped at the bound and taken out of J; the task and the secondary term are
 re-solved with the remaining joints, until no joint violates. When too few
 joints remain free the task is tracked as well as the free joints allow, and
 the error shows in the tracking metric (and the result's status).
+
+Metric (``metric``, for ``wpinv`` and metric-aware PMKE): with ``W(q)``
+symmetric positive definite, the step minimises ``(dq - dq0)^T W (dq - dq0)``
+under ``J dq = e`` instead of the Euclidean norm: with ``W = L L^T`` and
+``u = L^T dq`` it is the plain step above for ``J L^-T`` in ``u``, so for
+``dq0 = 0`` it is ``W^-1 J^T (J W^-1 J^T)^-1 e`` (for the inertia matrix,
+Whitney's inertia-weighted pseudoinverse, the instantaneous minimum of the
+kinetic energy). ``W`` is scaled to a unit mean diagonal first (the minimiser
+does not change), so damping near singularities means the same as for LSV;
+whether a step is damped is decided on the singular values of J itself. A joint
+clamped at its bound enters the free joints' problem through ``W``'s coupling.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg import solve_triangular
 
 from ..model import ArmModel
 
@@ -55,21 +68,25 @@ class Tracker:
         singular_threshold: sigma_min below which steps are damped.
         corrections: Gauss-Newton corrections per step.
         dt: IK step, s (for the velocity and acceleration limits; None: neither).
+        metric: ``W(q)`` for a weighted step (see the module docstring); None: Euclidean.
     """
 
     def __init__(self, robot: ArmModel, singular_threshold: float = 1e-2, corrections: int = 1,
-                 dt: float | None = None) -> None:
-        self.robot, self.threshold, self.corrections = robot, singular_threshold, corrections
+                 dt: float | None = None, metric: Callable[[np.ndarray], np.ndarray] | None = None) -> None:
+        self.robot, self.threshold, self.corrections, self.metric = robot, singular_threshold, corrections, metric
         self.tol = 1e-11
         self.lower, self.upper = robot.lower, robot.upper
         self.max_step = robot.velocity_limit * dt if dt else np.full(robot.nv, np.inf)
         self.max_change = robot.acceleration_limit * dt**2 if dt else np.full(robot.nv, np.inf)
 
-    def pinv(self, J: np.ndarray) -> tuple[np.ndarray, np.ndarray, float, bool]:
-        """(J^+, row-space basis V (n x m), smallest singular value, damped?)."""
+    def pinv(self, J: np.ndarray, damped: bool | None = None) -> tuple[np.ndarray, np.ndarray, float, bool]:
+        """(J^+, row-space basis V (n x m), smallest singular value, damped?).
+
+        ``damped`` forces the choice (None: damped when sigma_min < threshold).
+        """
         U, s, Vt = np.linalg.svd(J, full_matrices=False)
         smin = float(s[-1]) if len(s) else 0.0
-        damped = smin < self.threshold
+        damped = smin < self.threshold if damped is None else damped
         inv = s / (s**2 + self.threshold**2) if damped else 1.0 / s
         return (Vt.T * inv) @ U.T, Vt.T, smin, damped
 
@@ -95,31 +112,62 @@ class Tracker:
             return lo, hi
         return np.clip(dq_prev - c, lo, hi), np.clip(dq_prev + c, lo, hi)
 
-    def solve(self, J: np.ndarray, e: np.ndarray, dq0: np.ndarray | None,
-              lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, float, bool]:
-        """dq = J^+ e + (I - J^+ J) dq0 inside [lo, hi]: (dq, sigma_min of J, damped?)."""
-        Jp, V, smin_full, damped_full = self.pinv(J)
+    def _least(self, J: np.ndarray, e: np.ndarray, d0: np.ndarray | None, damped: bool | None = None):
+        """argmin |dq - d0| under J dq = e (damped least squares when damped): (dq, sigma_min, damped)."""
+        Jp, V, smin, damped = self.pinv(J, damped)
         dq = Jp @ e
-        if dq0 is not None:
-            dq += dq0 - (Jp @ (J @ dq0) if damped_full else V @ (V.T @ dq0))
+        if d0 is not None:
+            dq += d0 - (Jp @ (J @ d0) if damped else V @ (V.T @ d0))
+        return dq, smin, damped
+
+    def _weighted(self, J: np.ndarray, e: np.ndarray, d0: np.ndarray | None, W: np.ndarray | None,
+                  damped: bool | None = None):
+        """:meth:`_least` in the metric W: argmin (dq - d0)^T W (dq - d0) under J dq = e."""
+        if W is None:
+            return self._least(J, e, d0, damped)
+        L = np.linalg.cholesky(W / np.mean(np.diag(W)))
+        Jt = solve_triangular(L, J.T, lower=True).T  # J L^-T
+        u0 = None if d0 is None else L.T @ d0
+        if damped is None:  # decided on J itself, as for the Euclidean step
+            damped = np.linalg.svd(J, compute_uv=False)[-1] < self.threshold
+        u, _, damped = self._least(Jt, e, u0, damped)
+        return solve_triangular(L.T, u, lower=False), None, damped
+
+    def solve(self, J: np.ndarray, e: np.ndarray, dq0: np.ndarray | None,
+              lo: np.ndarray, hi: np.ndarray, W: np.ndarray | None = None) -> tuple[np.ndarray, float, bool]:
+        """dq = argmin of (dq - dq0)'W(dq - dq0) under J dq = e, inside [lo, hi]: (dq, sigma_min of J, damped?).
+
+        W None: the Euclidean step ``J^+ e + (I - J^+ J) dq0``.
+        """
+        if W is None:
+            dq, smin, damped = self._least(J, e, dq0)
+        else:
+            smin = float(np.linalg.svd(J, compute_uv=False)[-1])
+            damped = smin < self.threshold
+            dq = self._weighted(J, e, dq0, W, damped)[0]
         if (dq <= hi).all() and (dq >= lo).all():  # the usual case: no joint at a limit
-            return dq, smin_full, damped_full
-        return self._clamped(J, e, dq0, lo, hi), smin_full, damped_full
+            return dq, smin, damped
+        return self._clamped(J, e, dq0, lo, hi, W), smin, damped
 
     def _clamped(self, J: np.ndarray, e: np.ndarray, dq0: np.ndarray | None,
-                 lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
-        """The clamping loop: hold the worst violator at its bound, re-solve with the others."""
+                 lo: np.ndarray, hi: np.ndarray, W: np.ndarray | None = None) -> np.ndarray:
+        """The clamping loop: hold the worst violator at its bound, re-solve with the others.
+
+        With a metric, the free joints minimise ``(dq_f - d_f)' W_ff (dq_f - d_f)`` with
+        ``d_f = d0_f - W_ff^-1 W_fc (dq_c - d0_c)``: the whole quadratic, clamped joints fixed.
+        """
         n = J.shape[1]
         free = np.ones(n, bool)
         dq = np.zeros(n)
+        d0 = np.zeros(n) if dq0 is None else dq0
         for _ in range(n + 1):
             Jf = J[:, free]
-            Jp, V, _, damped = self.pinv(Jf)
-            step = Jp @ (e - J[:, ~free] @ dq[~free])
-            if dq0 is not None:
-                d0 = dq0[free]
-                step += d0 - (Jp @ (Jf @ d0) if damped else V @ (V.T @ d0))
-            dq[free] = step
+            target = None if dq0 is None and W is None else d0[free]
+            Wf = None
+            if W is not None:
+                Wf = W[np.ix_(free, free)]
+                target = target - np.linalg.solve(Wf, W[np.ix_(free, ~free)] @ (dq[~free] - d0[~free]))
+            dq[free] = self._weighted(Jf, e - J[:, ~free] @ dq[~free], target, Wf)[0]
             over = np.where(free, np.maximum(dq - hi, lo - dq), 0.0)
             j = int(np.argmax(over))
             if over[j] <= 0.0:
@@ -141,11 +189,12 @@ class Tracker:
         placement, J = robot.kinematics(q)
         x = robot.task_vector(placement)
         lo, hi = self.step_bounds(q, dq_prev, steps_left)
-        dq, smin, damped = self.solve(J, robot.task_error(placement, x_next), dq0, lo, hi)
+        W = self.metric(q) if self.metric else None
+        dq, smin, damped = self.solve(J, robot.task_error(placement, x_next), dq0, lo, hi, W)
         for _ in range(self.corrections):
             placement, J = robot.kinematics(robot.integrate(q, dq))
             e = robot.task_error(placement, x_next)
             if np.max(np.abs(e)) < self.tol:
                 break
-            dq = dq + self.solve(J, e, None, lo - dq, hi - dq)[0]
+            dq = dq + self.solve(J, e, None, lo - dq, hi - dq, W)[0]
         return StepResult(robot.integrate(q, dq), x, smin, damped)

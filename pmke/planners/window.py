@@ -32,17 +32,20 @@ class WindowProblem:
         robot: the arm.
         q0: configuration at t0 (fixed).
         targets: reference task vectors at t0 + k dT, k = 1..h, shape (h, m).
-        prediction_step: dT, s.
+        prediction_step: dT, s; or the h spans between consecutive samples (a window
+            shortened to the end of the path has a shorter last span).
         cost: the cost minimised (a name or a :class:`~pmke.costs.Cost`).
     """
 
-    def __init__(self, robot: ArmModel, q0: np.ndarray, targets: np.ndarray, prediction_step: float,
+    def __init__(self, robot: ArmModel, q0: np.ndarray, targets: np.ndarray, prediction_step: float | np.ndarray,
                  cost: Cost | str = "kinetic_energy") -> None:
-        self.robot, self.dT, self.cost = robot, prediction_step, get_cost(cost)
+        self.robot, self.cost = robot, get_cost(cost)
         self.q0, self.targets = np.asarray(q0, float), np.atleast_2d(targets)
         self.h, self.n = len(self.targets), robot.nv
+        self.spans = np.broadcast_to(np.asarray(prediction_step, float), (self.h,)).copy()
+        self.dT = float(self.spans[0])
         # Scale so the optimiser sees numbers of order |dq|^2 whatever the arm's inertia.
-        self.scale = prediction_step / max(self.n * self.cost.curvature(robot, self.q0), 1e-12)
+        self.scale = self.dT / max(self.n * self.cost.curvature(robot, self.q0), 1e-12)
         self._ckey: bytes | None = None
 
     def configurations(self, z: np.ndarray) -> np.ndarray:
@@ -59,11 +62,20 @@ class WindowProblem:
         grad = np.zeros_like(Q)
         total = 0.0
         for k in range(1, self.h + 1):
-            d = stage_derivatives(self.cost, self.robot, Q[k - 1], Q[k], self.dT, MIDPOINT)
+            d = stage_derivatives(self.cost, self.robot, Q[k - 1], Q[k], self.spans[k - 1], MIDPOINT)
             total += d.value
             grad[k - 1] += d.g0
             grad[k] += d.g1
         return total * self.scale, grad[1:].ravel() * self.scale
+
+    def knot_constraint(self, k: int, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Task error at sample k (0-based, of the unknowns) and its Jacobian d e / d q, (m,), (m, n)."""
+        placement, J = self.robot.kinematics(q)
+        e = self.robot.task_error(placement, self.targets[k])
+        block = -J
+        if self.robot.task == "pose":
+            block[3:] = -pin.Jlog3(pin.exp3(e[3:])) @ J[3:]
+        return e, block
 
     def _kinematics(self, z: np.ndarray) -> None:
         key = z.tobytes()
@@ -73,13 +85,8 @@ class WindowProblem:
         c = np.empty(self.h * m)
         jac = np.zeros((self.h * m, self.h * self.n))
         for k, q in enumerate(z.reshape(self.h, self.n)):
-            placement, J = self.robot.kinematics(q)
-            e = self.robot.task_error(placement, self.targets[k])
+            e, block = self.knot_constraint(k, q)
             c[k * m : (k + 1) * m] = e
-            block = -J
-            if self.robot.task == "pose":
-                block = block.copy()
-                block[3:] = -pin.Jlog3(pin.exp3(e[3:])) @ J[3:]
             jac[k * m : (k + 1) * m, k * self.n : (k + 1) * self.n] = block
         self._ckey, self._c, self._jac = key, c, jac
 
@@ -103,7 +110,7 @@ class WindowProblem:
             if k > 0:
                 D[np.arange(rows.size), (k - 1) * self.n + rows] = -1.0
             offset = -self.q0[rows] if k == 0 else np.zeros(rows.size)  # q_{k+1} - q_k = D z + offset
-            room = vmax[rows] * self.dT
+            room = vmax[rows] * self.spans[k]
             G += [-D, D]
             b += [room - offset, room + offset]
         return np.vstack(G), np.concatenate(b)

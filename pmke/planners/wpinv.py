@@ -1,0 +1,39 @@
+"""WPINV: the cost-weighted pseudoinverse, the instantaneous minimiser of the cost's rate.
+
+For a cost whose rate is ``1/2 qd^T W(q) qd`` (:class:`~pmke.costs.VelocityMetricCost`),
+each IK step takes the joint velocity that meets the task at least rate,
+
+    qd = W^-1 J^T (J W^-1 J^T)^-1 xd       (plus the tracker's dead-beat feedback),
+
+the closed-form minimiser of ``qd^T W qd`` under ``J qd = xd``. For
+``kinetic_energy`` (W the inertia matrix M) it is Whitney's inertia-weighted
+pseudoinverse, the locally minimum kinetic-energy motion; for ``joint_speed``
+(W = I) it is LSV. Same tracker, limits, singularity handling and result fields
+as LSV: only the step's norm changes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..costs import get_cost
+from ..model import ArmModel
+from ..motion import Motion
+from ..paths import TimedPath
+from .base import Planner, run_tracking
+from .settings import WPinvSettings
+from .tracker import Tracker
+
+
+class WeightedPinv(Planner):
+    """Cost-weighted pseudoinverse planner (settings: :class:`~pmke.planners.settings.WPinvSettings`)."""
+
+    name = "wpinv"
+    Settings = WPinvSettings
+
+    def tracker(self, model: ArmModel) -> Tracker:
+        s, cost = self.settings, get_cost(self.settings.cost)
+        return Tracker(model, s.singular_threshold, s.corrections, dt=s.dt, metric=lambda q: cost.metric(model, q))
+
+    def _plan(self, model: ArmModel, path: TimedPath, q_init: np.ndarray) -> Motion:
+        return run_tracking(model, path, q_init, self.settings.dt, self.tracker(model))
