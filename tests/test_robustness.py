@@ -55,9 +55,11 @@ def _check(cfg: pmke.Config, planner: str) -> None:
         assert np.all(np.isfinite(arr))
     if m.singular:
         assert m.singular_time is not None and 0 <= m.singular_time <= cfg.path.duration
-    problems = _independent_problems(cfg, r)
+    # what the motion shows, plus what the planner reported of its own work (a failed window, a
+    # time limit reached under load), which no check of the motion can see
+    problems = _independent_problems(cfg, r) + [status for status, _ in m.trouble]
     assert r.ok == (not problems), (r.status, r.status_reason, problems)
-    assert r.status in ("ok", "singular", "tracking_failed", "limits_violated", "optimiser_failed")
+    assert r.status in ("ok", "singular", "tracking_failed", "limits_violated", "optimiser_failed", "time_limit")
     assert r.status_reason and "\n" not in r.status_reason
     assert r.motion.diagnostics.get("failed_updates", 0) <= r.motion.diagnostics.get("updates", 0)
 
