@@ -36,12 +36,20 @@ def test_weighted_step_is_the_lagrange_minimiser_on_the_analytic_arm(paper_robot
     np.testing.assert_allclose(dq, Mi @ J.T @ np.linalg.solve(J @ Mi @ J.T, xd), rtol=1e-10, atol=1e-15)
 
 
-def test_weighted_step_minimises_the_kinetic_energy_along_the_null_space(paper_robot):
-    q = np.array([0.3, 0.8, -1.1])
-    M, J = paper_robot.mass_matrix(q), paper_robot.jacobian(q)
-    xd = np.array([-0.01, 0.004])
+Q_TEST, XD_TEST = np.array([0.3, 0.8, -1.1]), np.array([-0.01, 0.004])
+
+
+def _inertia_step(robot, lo=None, hi=None):
+    """(M, J, dq): the inertia-weighted step at Q_TEST toward XD_TEST inside [lo, hi] (default: no box)."""
+    M, J = robot.mass_matrix(Q_TEST), robot.jacobian(Q_TEST)
     big = np.full(3, np.inf)
-    dq = Tracker(paper_robot, singular_threshold=1e-6).solve(J, xd, None, -big, big, W=M)[0]
+    lo, hi = (-big, big) if lo is None else (lo, hi)
+    return M, J, Tracker(robot, singular_threshold=1e-6).solve(J, XD_TEST, None, lo, hi, W=M)[0]
+
+
+def test_weighted_step_minimises_the_kinetic_energy_along_the_null_space(paper_robot):
+    q, xd = Q_TEST, XD_TEST
+    M, J, dq = _inertia_step(paper_robot)
     z = np.linalg.svd(J)[2][-1]  # the null-space direction
     energy = lambda v: 0.5 * v @ paper_robot.mass_matrix(q) @ v  # noqa: E731
     eps = 1e-4
@@ -53,15 +61,11 @@ def test_weighted_step_minimises_the_kinetic_energy_along_the_null_space(paper_r
 
 def test_clamped_weighted_step_is_the_constrained_minimiser(paper_robot):
     """With joint 1 held at a bound, the others minimise the whole quadratic (a KKT solve checks it)."""
-    q = np.array([0.3, 0.8, -1.1])
-    M, J = paper_robot.mass_matrix(q), paper_robot.jacobian(q)
-    xd = np.array([-0.01, 0.004])
-    free = np.full(3, np.inf)
-    dq_free = Tracker(paper_robot, singular_threshold=1e-6).solve(J, xd, None, -free, free, W=M)[0]
-    hi = free.copy()
+    xd = XD_TEST
+    _, _, dq_free = _inertia_step(paper_robot)
+    hi = np.full(3, np.inf)
     hi[0] = 0.5 * abs(dq_free[0])
-    lo = -hi
-    dq = Tracker(paper_robot, singular_threshold=1e-6).solve(J, xd, None, lo, hi, W=M)[0]
+    M, J, dq = _inertia_step(paper_robot, -hi, hi)
     assert abs(dq[0]) == pytest.approx(hi[0])
     # oracle: KKT with the extra equality dq_0 = its bound
     E = np.zeros((1, 3))

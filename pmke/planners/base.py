@@ -18,6 +18,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from ..costs import VelocityMetricCost
 from ..exceptions import PlannerError
 from ..model import ArmModel, redundancy
 from ..motion import Motion
@@ -65,9 +66,11 @@ class Planner(ABC):
     @abstractmethod
     def _plan(self, model: ArmModel, path: TimedPath, q_init: np.ndarray) -> Motion: ...
 
-    def tracker(self, model: ArmModel) -> Tracker:
+    def tracker(self, model: ArmModel, metric_cost: VelocityMetricCost | None = None) -> Tracker:
+        """The IK step with this planner's settings; with ``metric_cost``, steps in its metric W(q)."""
         s = self.settings
-        return Tracker(model, s.singular_threshold, s.corrections, dt=s.dt)
+        metric = (lambda q: metric_cost.metric(model, q)) if metric_cost is not None else None
+        return Tracker(model, s.singular_threshold, s.corrections, dt=s.dt, metric=metric)
 
 
 def run_tracking(

@@ -44,6 +44,8 @@ from .tracker import Tracker
 from .window import WindowProblem
 from .windowsolve import solve_window
 
+SHORTEST_SPAN = 0.25  # receding_end: a window's last span, and the last window, are at least this times dT
+
 
 class PMKE(Planner):
     """The paper's planner (settings: :class:`~pmke.planners.settings.PMKESettings`, Table 2's defaults)."""
@@ -54,10 +56,7 @@ class PMKE(Planner):
 
     def tracker(self, model: ArmModel) -> Tracker:
         s = self.settings
-        if s.steering != "metric":
-            return super().tracker(model)
-        cost = get_cost(s.cost)
-        return Tracker(model, s.singular_threshold, s.corrections, dt=s.dt, metric=lambda q: cost.metric(model, q))
+        return super().tracker(model, get_cost(s.cost) if s.steering == "metric" else None)
 
     def _plan(self, model: ArmModel, path: TimedPath, q_init: np.ndarray) -> Motion:
         state = _Predictor(self.settings, model, path)
@@ -86,7 +85,7 @@ class _Predictor:
         self.window = cfg.horizon * cfg.prediction_step
         # the paper stops updating once the time left is the window; receding_end goes on while a
         # window of at least dT / 4 is left
-        self.last_start = path.duration - (0.25 * cfg.prediction_step if cfg.receding_end else self.window)
+        self.last_start = path.duration - (SHORTEST_SPAN * cfg.prediction_step if cfg.receding_end else self.window)
         self.spline = None
         self.pred, self.pred_from = np.zeros((0, robot.nv)), 0
         self.times_ms: list[float] = []
@@ -135,7 +134,7 @@ class _Predictor:
         times = t0 + cfg.prediction_step * np.arange(cfg.horizon + 1)
         if not cfg.receding_end or times[-1] <= T + 1e-9:
             return times
-        inside = times[1:][times[1:] < T - 0.25 * cfg.prediction_step]
+        inside = times[1:][times[1:] < T - SHORTEST_SPAN * cfg.prediction_step]
         return np.concatenate([[t0], inside, [T]])
 
     def _solve(self, problem: WindowProblem, z0: np.ndarray):
@@ -144,11 +143,9 @@ class _Predictor:
         and speed inequalities."""
         eq = {"type": "eq", "fun": problem.constraints, "jac": problem.constraints_jacobian}
         options = {"maxiter": self.cfg.max_iterations, "ftol": 1e-10}
-        if self.cfg.solver == "newton":
-            res = solve_window(problem, z0, max_iter=min(self.cfg.max_iterations, 40))
-            if not res.success:  # a hard window: SLSQP from the same start, before calling it failed
-                res = minimize(problem.objective, z0, jac=True, method="SLSQP", constraints=[eq], options=options)
-        else:
+        res = solve_window(problem, z0, max_iter=min(self.cfg.max_iterations, 40)) \
+            if self.cfg.solver == "newton" else None
+        if res is None or not res.success:  # slsqp, or a hard window: SLSQP from the same start before it fails
             res = minimize(problem.objective, z0, jac=True, method="SLSQP", constraints=[eq], options=options)
         lo, hi = problem.bounds()
         speed = problem.speed_constraints()

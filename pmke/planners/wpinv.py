@@ -32,8 +32,7 @@ class WeightedPinv(Planner):
     Settings = WPinvSettings
 
     def tracker(self, model: ArmModel) -> Tracker:
-        s, cost = self.settings, get_cost(self.settings.cost)
-        return Tracker(model, s.singular_threshold, s.corrections, dt=s.dt, metric=lambda q: cost.metric(model, q))
+        return super().tracker(model, get_cost(self.settings.cost))
 
     def _plan(self, model: ArmModel, path: TimedPath, q_init: np.ndarray) -> Motion:
         return run_tracking(model, path, q_init, self.settings.dt, self.tracker(model))
