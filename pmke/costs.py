@@ -75,6 +75,12 @@ class Cost(ABC):
         Hessian for solvers that iterate anyway, saving its finite differences).
         """
 
+    def derivatives_rows(self, model: ArmModel, P: np.ndarray, V: np.ndarray) -> RateDerivatives:
+        """:meth:`derivatives` with the Hessian at every row of ``P``, ``V`` (K, n): fields stacked on a first axis."""
+        rows = [self.derivatives(model, p, v, hessian=True) for p, v in zip(P, V, strict=True)]
+        fields = ("value", "q", "v", "qq", "qv", "vv")
+        return RateDerivatives(*(np.array([getattr(r, f) for r in rows]) for f in fields))
+
     def curvature(self, model: ArmModel, q: np.ndarray) -> float:
         """A typical diagonal entry of ``d2L/dv2`` at ``q`` (at rest): the scale optimisers and penalties use."""
         vv = self.derivatives(model, q, np.zeros(model.nv), hessian=True).vv
@@ -115,6 +121,18 @@ class VelocityMetricCost(Cost):
             return RateDerivatives(0.5 * float(v @ Wv), Lq, Wv)
         Lqq = self._rate_qq(model, q, v, Lq) if qq else np.zeros((len(q), len(q)))
         return RateDerivatives(0.5 * float(v @ Wv), Lq, Wv, Lqq, D.T, W)
+
+    def derivatives_rows(self, model: ArmModel, P: np.ndarray, V: np.ndarray) -> RateDerivatives:
+        n = model.nv
+        WD = [self.metric_derivative(model, p, v) for p, v in zip(P, V, strict=True)]
+        W, D = np.array([w for w, _ in WD]), np.array([d for _, d in WD])
+        Wv = np.einsum("kij,kj->ki", W, V)
+        Lq = 0.5 * np.einsum("ki,kij->kj", V, D)
+        Dp = np.array([[self.metric_derivative(model, model.integrate(p, e), v)[1] for e in np.eye(n) * _FD]
+                       for p, v in zip(P, V, strict=True)])  # (K, n perturbations, n, n)
+        K = (0.5 * np.einsum("ki,keij->kej", V, Dp) - Lq[:, None]) / _FD
+        return RateDerivatives(0.5 * np.einsum("ki,ki->k", V, Wv), Lq, Wv, 0.5 * (K + K.transpose(0, 2, 1)),
+                               D.transpose(0, 2, 1), W)
 
     def _rate_qq(self, model: ArmModel, q: np.ndarray, v: np.ndarray, Lq: np.ndarray) -> np.ndarray:
         """``d2L/dq2`` at fixed v, by forward differences of the analytic gradient."""
@@ -178,6 +196,11 @@ class JointSpeed(VelocityMetricCost):
     def _rate_qq(self, model: ArmModel, q: np.ndarray, v: np.ndarray, Lq: np.ndarray) -> np.ndarray:
         return np.zeros((model.nv, model.nv))
 
+    def derivatives_rows(self, model: ArmModel, P: np.ndarray, V: np.ndarray) -> RateDerivatives:
+        K, n = V.shape
+        eye, zero = np.broadcast_to(np.eye(n), (K, n, n)), np.zeros((K, n, n))
+        return RateDerivatives(0.5 * np.sum(V**2, axis=1), np.zeros((K, n)), V.copy(), zero, zero, eye)
+
 
 # ---- from rates to stage terms ---------------------------------------------------------------
 @dataclass(frozen=True)
@@ -227,6 +250,25 @@ def stage_derivatives(cost: Cost, model: ArmModel, q0: np.ndarray, q1: np.ndarra
         return h * ci * cj * r.qq + ci * sj * r.qv + si * cj * r.qv.T + si * sj * r.vv / h
 
     return StageDerivatives(h * r.value, g0, g1, block(c0, -1, c0, -1), block(c1, 1, c1, 1), block(c1, 1, c0, -1))
+
+
+def stage_derivatives_rows(cost: Cost, model: ArmModel, Q: np.ndarray, dts: np.ndarray,
+                           a: float = 0.0) -> StageDerivatives:
+    """:func:`stage_derivatives` with the Hessian for every step of the samples ``Q`` (N+1, n), steps ``dts``
+    (N,): each field stacked over the N steps (one batched pass: :meth:`Cost.derivatives_rows`)."""
+    h = np.asarray(dts, float)
+    d = model.difference(Q[:-1], Q[1:])
+    P = model.integrate(Q[:-1], a * d) if a else np.asarray(Q[:-1], float)
+    r = cost.derivatives_rows(model, P, d / h[:, None])
+    c0, c1 = 1.0 - a, a
+    hv, hm = h[:, None], h[:, None, None]
+    qvT = r.qv.transpose(0, 2, 1)
+
+    def block(ci: float, si: float, cj: float, sj: float) -> np.ndarray:
+        return hm * ci * cj * r.qq + ci * sj * r.qv + si * cj * qvT + si * sj * r.vv / hm
+
+    return StageDerivatives(h * r.value, hv * c0 * r.q - r.v, hv * c1 * r.q + r.v, block(c0, -1, c0, -1),
+                            block(c1, 1, c1, 1), block(c1, 1, c0, -1))
 
 
 def rates(cost: Cost, model: ArmModel, q: np.ndarray, qd: np.ndarray) -> np.ndarray:

@@ -80,6 +80,40 @@ def project(model: ArmModel, q: np.ndarray, x: np.ndarray, iters: int = 15, tol:
     return q, bool(np.all(np.isfinite(q)) and np.max(np.abs(e)) < 1e-9)
 
 
+def project_rows(model: ArmModel, Q: np.ndarray, X: np.ndarray, iters: int = 15, tol: float = 1e-11,
+                 max_step: float = 0.5, damping: float = 1e-12) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`project` of every row of ``Q`` onto its row of ``X`` at once.
+
+    The same Gauss-Newton iterates, row by row; the linear algebra of all rows is one
+    batched solve, so long motions pay the Python overhead once per iteration, not
+    once per row. Returns the rows and a mask of those whose task error fell below 1e-9.
+    """
+    Q = np.array(Q, float)
+    m = model.m
+    active = np.arange(len(Q))
+    for _ in range(iters + 1):
+        errors, jacobians = [], []
+        for i in active:
+            placement, J = model.kinematics(Q[i])
+            errors.append(model.task_error(placement, X[i]))
+            jacobians.append(J)
+        if not errors:
+            break
+        E, J = np.array(errors), np.array(jacobians)
+        done = np.max(np.abs(E), axis=1) < tol
+        if _ == iters:
+            break
+        active, E, J = active[~done], E[~done], J[~done]
+        if not len(active):
+            break
+        JJ = J @ J.transpose(0, 2, 1) + damping * np.eye(m)
+        step = np.einsum("kmi,km->ki", J, np.linalg.solve(JJ, E[..., None])[..., 0])
+        norm = np.linalg.norm(step, axis=1, keepdims=True)
+        Q[active] = model.integrate(Q[active], step * np.minimum(1.0, max_step / np.maximum(norm, 1e-300)))
+    err = np.array([np.max(np.abs(model.task_error(model.kinematics(q)[0], x))) for q, x in zip(Q, X, strict=True)])
+    return Q, np.all(np.isfinite(Q), axis=1) & (err < 1e-9)
+
+
 def redundancy(model: ArmModel) -> int:
     """Degrees of freedom left once the task is met (nv - m); 0 or less: nothing to optimise."""
     return model.nv - model.m

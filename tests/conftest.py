@@ -9,10 +9,16 @@ from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
 
-import pytest
+# Two xdist workers on small machines: one BLAS thread each, set before numpy loads. With
+# OpenBLAS's default (a thread per core in every worker) the batched small-matrix algebra of
+# the whole-path solver oversubscribes the cores and the suite runs more than twice as long.
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+    os.environ.setdefault(_var, "1")
 
-import pmke
-from pmke.cli import main
+import pytest  # noqa: E402
+
+import pmke  # noqa: E402
+from pmke.cli import main  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "configs" / "paper"

@@ -7,7 +7,7 @@ import pytest
 from conftest import URDF
 
 import pmke
-from pmke.costs import COSTS, stage, stage_derivatives
+from pmke.costs import COSTS, stage, stage_derivatives, stage_derivatives_rows
 
 ROBOTS = [(str(URDF), "xy"), ("panda", "xyz"), ("ur5", "pose")]
 
@@ -66,6 +66,22 @@ def test_stage_derivatives_match_finite_differences(name, a):
     scale = np.max(np.abs(d.h11))
     for got, want in ((d.h00, h00), (d.h11, h11), (d.h10, h10)):
         np.testing.assert_allclose(got, want, rtol=1e-4, atol=1e-5 * scale)
+
+
+@pytest.mark.parametrize("a", [0.0, 0.5])
+@pytest.mark.parametrize("name", list(COSTS))
+def test_batched_stage_derivatives_match_the_stage_by_stage_ones(name, a):
+    """The whole-path solver's one-pass derivatives: the same numbers as the checked single-stage function."""
+    robot, cost = _robot("panda", "xyz"), COSTS[name]
+    rng = np.random.default_rng(7)
+    Q = rng.uniform(-1, 1, 7) + np.cumsum(rng.normal(scale=0.1, size=(6, 7)), axis=0)
+    dts = rng.uniform(0.01, 0.1, 5)
+    rows = stage_derivatives_rows(cost, robot, Q, dts, a)
+    for k, h in enumerate(dts):
+        one = stage_derivatives(cost, robot, Q[k], Q[k + 1], h, a, hessian=True)
+        for field in ("value", "g0", "g1", "h00", "h11", "h10"):
+            want = getattr(one, field)
+            np.testing.assert_allclose(getattr(rows, field)[k], want, rtol=1e-8, atol=1e-10 * np.max(np.abs(want)))
 
 
 def test_kinetic_energy_is_half_qd_m_qd_and_joint_speed_half_qd_squared(paper_robot):

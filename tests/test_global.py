@@ -43,8 +43,11 @@ def test_motion_and_info_are_complete(result, config):
     assert np.all(m.qd[-1] == 0) and np.all(np.isfinite(m.q))
     np.testing.assert_allclose(m.q[0], config("sim2").q_init)
     info = m.diagnostics
-    assert info["starts"] == len(info["start_energies"]) >= 5
+    assert info["starts"] == len(info["start_energies"]) >= 4
     assert info["best_start"] in info["start_energies"] and "dp" in info["start_energies"]
+    # one degree of redundancy: the DP sweep covers every self-motion branch, so no random start runs
+    assert not any(k.startswith("random") for k in info["start_energies"])
+    assert any("random starts skipped" in note for note in info["notes"])
     # the winner is picked on the full grid among the coarse optima within 2 % of the best
     assert info["start_energies"][info["best_start"]] <= 1.02 * min(info["start_energies"].values())
 

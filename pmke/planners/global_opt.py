@@ -39,6 +39,13 @@ from .settings import GlobalSettings, PMKESettings, WPinvSettings
 from .trajopt import PathProblem
 from .wpinv import WeightedPinv
 
+_SAME_ENERGY = 0.02  # relative: coarse optima this close in cost may still be different finalists
+
+
+def _different(Q: np.ndarray, Qb: np.ndarray) -> bool:
+    """Two motions are different when some joint is more than 0.05 rad apart at some sample."""
+    return bool(np.max(np.abs(Q - Qb)) > 0.05)
+
 
 class GlobalOptimum(Planner):
     """Multi-start whole-path optimiser (settings: :class:`~pmke.planners.settings.GlobalSettings`).
@@ -72,6 +79,7 @@ class _Run:
         self.idx = idx if idx[-1] == self.N else np.append(idx, self.N)
         self.coarse = PathProblem(robot, self.x_ref[self.idx], np.diff(self.t[self.idx]), self.cost)
         self._last_report = -np.inf
+        self.swept = False  # the DP sweep ran to the end
         self.notes: list[str] = []
         self.best: list[tuple[tuple[bool, float], str, np.ndarray]] = []  # (rank key, start, coarse Q)
 
@@ -106,18 +114,26 @@ class _Run:
         """(name, maker) pairs; a maker returns a full-grid or coarse-grid joint trajectory."""
         cfg, robot = self.cfg, self.robot
         pmke = PMKE(self._pmke_settings())
-        out = [("lsv", self._tracked), ("pmke", lambda: pmke.plan(robot, self.path, self.q_init).q)]
+        # The near-optimal starts first: their optima let the later starts be abandoned early.
+        out = [("pmke", lambda: pmke.plan(robot, self.path, self.q_init).q)]
         metric = isinstance(self.cost, VelocityMetricCost)
-        if redundancy(robot) == 1 and metric:
-            out.append(("dp", self._dp))
         if metric:
             wpinv = WeightedPinv(WPinvSettings(dt=cfg.dt, singular_threshold=cfg.singular_threshold,
                                                corrections=cfg.corrections, cost=cfg.cost))
             out.append(("wpinv", lambda: wpinv.plan(robot, self.path, self.q_init).q))
+        if redundancy(robot) == 1 and metric:
+            out.append(("dp", self._dp))
+        out.append(("lsv", self._tracked))
         lo, hi = self.box()
         targets = np.random.default_rng(0).uniform(lo, hi, size=(cfg.random_starts, robot.nv))
-        out += [(f"random{k + 1}", lambda g=g: self._tracked(self._drift(g))) for k, g in enumerate(targets)]
+        out += [(f"random{k + 1}", lambda g=g: self._random(g)) for k, g in enumerate(targets)]
         return out
+
+    def _random(self, target: np.ndarray) -> np.ndarray | None:
+        """A drift start, unless the DP sweep has already covered every self-motion branch."""
+        if self.swept:
+            return None
+        return self._tracked(self._drift(target))
 
     def box(self) -> tuple[np.ndarray, np.ndarray]:
         span = self.cfg.dp_span
@@ -139,6 +155,8 @@ class _Run:
             self.notes.append("dp sweep: time budget reached or no path below the bound")
             return None
         knots, energy = out
+        self.swept = True
+        self.notes.append("random starts skipped: the DP sweep sampled every self-motion branch")
         self.say(f"dp: path energy {energy:.4e} J s (sweep model)", force=True)
         return PchipInterpolator(tk, knots, axis=0)(self.t[self.idx])
 
@@ -155,13 +173,23 @@ class _Run:
             self.notes.append(f"start {name}: could not be projected onto the path")
             return
         initial[name] = P.energy(Q)
-        best = min((b[0][1] for b in self.best if not b[0][0]), default=np.inf)
         res = P.polish(Q, self.cfg.polish_iterations, until, lambda s: self.say(f"start {name}: {s}"), tol=1e-8,
-                       cutoff=1.5 * best)
+                       abandon=self._not_worth_finishing)
         polished[name] = res.energy
         self.say(f"start {name}: {initial[name]:.4e} -> {res.energy:.4e} J s ({res.message})", force=True)
-        self.best.append(((P.violation(res.Q) > 1e-9, res.energy), name, res.Q))
+        if "joins start" not in res.message:  # a duplicate of a known optimum is no new candidate
+            self.best.append(((P.violation(res.Q) > 1e-9, res.energy), name, res.Q))
         self.best.sort(key=lambda b: b[0])
+
+    def _not_worth_finishing(self, it: int, Q: np.ndarray, E: float) -> str | None:
+        """Why a start's polish can stop early: it has come to a known optimum, or stays far above the best."""
+        valid = [(e, name, Qb) for (bad, e), name, Qb in self.best if not bad]
+        for e, name, Qb in valid:
+            if E <= (1 + _SAME_ENERGY) * e and not _different(Q, Qb):
+                return f"joins start {name}"
+        if it >= 8 and valid and E > 1.5 * valid[0][0]:
+            return "above the best start"
+        return None
 
     def solve(self) -> Motion:
         until = self.t0 + 0.6 * self.cfg.time_limit
@@ -186,7 +214,7 @@ class _Run:
         (_, e0), name0, Q0 = self.best[0]
         out = [(name0, Q0)]
         for (bad, e), name, Q in self.best[1:]:
-            if not bad and e <= 1.02 * e0 and len(out) < 3 and all(np.max(np.abs(Q - q)) > 0.05 for _, q in out):
+            if not bad and e <= (1 + _SAME_ENERGY) * e0 and len(out) < 3 and all(_different(Q, q) for _, q in out):
                 out.append((name, Q))
         return out
 

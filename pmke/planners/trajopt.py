@@ -35,8 +35,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solveh_banded
 
-from ..costs import Cost, get_cost, integral, stage_derivatives
-from ..model import ArmModel, project
+from ..costs import Cost, get_cost, integral, stage_derivatives_rows
+from ..model import ArmModel, project, project_rows
 from .penalty import LimitPenalty
 
 _FD = 1e-6  # finite-difference step for second derivatives, rad
@@ -86,13 +86,11 @@ class PathProblem:
     def project(self, Q: np.ndarray, iters: int = 15) -> tuple[np.ndarray, bool]:
         """Every row 1..N onto its constraint; a failed row retries from the previous row."""
         out = np.array(Q, float)
+        out[1:], good = project_rows(self.model, out[1:], self.x_ref[1:], iters)
         ok = True
-        for i in range(1, self.N + 1):
-            q, good = project(self.model, out[i], self.x_ref[i], iters)
-            if not good:
-                q, good = project(self.model, out[i - 1], self.x_ref[i], 2 * iters)
-            out[i] = q
-            ok = ok and good
+        for i in np.flatnonzero(~good) + 1:
+            out[i], retry = project(self.model, out[i - 1], self.x_ref[i], 2 * iters)
+            ok = ok and retry
         return out, ok
 
     # ---- Newton model -----------------------------------------------
@@ -108,32 +106,29 @@ class PathProblem:
         Hd = np.zeros((self.N + 1, n, n))
         B = np.zeros((self.N, n, n))
         B2 = np.zeros((max(self.N - 1, 0), n, n))
-        for k in range(self.N):
-            d = stage_derivatives(self.cost, self.model, Q[k], Q[k + 1], self.dts[k], hessian=True)
-            g[k + 1] += d.g1
-            Hd[k + 1] += d.h11
-            if k == 0:
-                continue
-            g[k] += d.g0
-            Hd[k] += d.h00
-            B[k] = d.h10
+        d = stage_derivatives_rows(self.cost, self.model, Q, self.dts)
+        g[1:] += d.g1
+        Hd[1:] += d.h11
+        g[1:-1] += d.g0[1:]
+        Hd[1:-1] += d.h00[1:]
+        B[1:] = d.h10[1:]
         self.limits.add_terms(Q, g, Hd, B, B2)
         return g, Hd, B, B2
 
     def _reduced_model(self, Q: np.ndarray):
         """Null-space bases Z (N, n, r), reduced gradient (N r,) and banded reduced Hessian."""
-        model, n, r, N = self.model, self.n, self.r, self.N
+        model, n, r = self.model, self.n, self.r
         g, Hd, B, B2 = self._energy_terms(Q)
-        Z = np.empty((N, n, r))
-        eye = np.eye(n) * _FD
-        for i in range(1, N + 1):
-            J = model.jacobian(Q[i])
-            Vt = np.linalg.svd(J)[2]
-            Z[i - 1] = Vt[n - r:].T
-            lam = np.linalg.lstsq(J.T, g[i], rcond=1e-10)[0]
-            base = J.T @ lam
-            L = np.array([model.jacobian(model.integrate(Q[i], e)).T @ lam - base for e in eye]) / _FD
-            Hd[i] -= 0.5 * (L + L.T)
+        J = np.array([model.jacobian(q) for q in Q[1:]])  # (N, m, n)
+        U, S, Vt = np.linalg.svd(J)
+        Z = Vt[:, n - r:].transpose(0, 2, 1)
+        # least-squares multipliers lam = pinv(J^T) g, singular values below 1e-10 of the largest dropped
+        inv = np.where(S > 1e-10 * S[:, :1], 1.0 / np.where(S > 0, S, 1.0), 0.0)
+        lam = np.einsum("kms,ks,ksn,kn->km", U, inv, Vt[:, : model.m], g[1:])
+        # d(J^T lam)/dq by forward differences, one Jacobian per joint per sample
+        Jp = np.array([[model.jacobian(model.integrate(q, e)) for e in np.eye(n) * _FD] for q in Q[1:]])
+        L = np.einsum("kemi,km->kei", Jp - J[:, None], lam) / _FD
+        Hd[1:] -= 0.5 * (L + L.transpose(0, 2, 1))
         gz = np.einsum("kir,ki->kr", Z, g[1:]).ravel()
         Hz = np.einsum("kia,kij,kjb->kab", Z, Hd[1:], Z)
         Hu = np.einsum("kia,kji,kjb->kab", Z[:-1], B[1:], Z[1:])  # upper blocks: q_k rows, q_{k+1} cols
@@ -143,21 +138,22 @@ class PathProblem:
     # ---- local solver -----------------------------------------------
     def polish(self, Q: np.ndarray, max_iter: int = 60, deadline: float = np.inf,
                report: Callable[[str], None] | None = None, tol: float = 1e-10,
-               cutoff: float = np.inf) -> PolishResult:
+               abandon: Callable[[int, np.ndarray, float], str | None] | None = None) -> PolishResult:
         """Damped Newton on the constraint manifold from a Q (N+1, n) on the path.
 
         Minimises F = E + P (:meth:`penalty`), so starts outside the limits are pulled
-        back in. Stops when an iteration gains less than ``tol`` (relative), or, from the
-        8th iteration on, when E is still above ``cutoff`` (J s): a start not worth finishing.
+        back in. Stops when an iteration gains less than ``tol`` (relative), or when
+        ``abandon(iteration, Q, E)`` gives a reason (a start not worth finishing): the
+        message is then ``abandoned: <reason>``.
         A motion left outside a limit gets the penalty raised (see the module docstring).
         """
         self.limits.weight = _PENALTY * self.cost.curvature(self.model, Q[0]) / float(np.mean(self.dts))
         total = 0
         for _ in range(_RAISES + 1):
-            res = self._polish(Q, max_iter - total, deadline, report, tol, cutoff)
+            res = self._polish(Q, max_iter - total, deadline, report, tol, abandon)
             total += res.iterations
             Q = res.Q
-            if self.violation(Q) <= 1e-9 or res.message in ("time limit", "abandoned: above the best start") \
+            if self.violation(Q) <= 1e-9 or res.message == "time limit" or res.message.startswith("abandoned") \
                     or total >= max_iter:
                 break
             self.limits.weight *= 100.0
@@ -166,7 +162,7 @@ class PathProblem:
         return PolishResult(Q, res.energy, total, res.converged, res.message)
 
     def _polish(self, Q: np.ndarray, max_iter: int, deadline: float, report: Callable[[str], None] | None,
-                tol: float, cutoff: float) -> PolishResult:
+                tol: float, abandon: Callable[[int, np.ndarray, float], str | None] | None) -> PolishResult:
         E = self.energy(Q)
         F, mu, it = E + self.penalty(Q), 1e-8, 0
         converged, message = False, "iteration limit"
@@ -186,8 +182,9 @@ class PathProblem:
             if gain < tol * F:
                 converged, message = True, "converged"
                 break
-            if it >= 8 and E > cutoff:
-                message = "abandoned: above the best start"
+            reason = abandon(it, Q, E) if abandon else None
+            if reason:
+                message = f"abandoned: {reason}"
                 break
         return PolishResult(Q, E, it, converged, message)
 
