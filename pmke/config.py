@@ -30,6 +30,7 @@ import yaml
 
 from .costs import COSTS
 from .exceptions import ConfigError, PmkeError, SettingsError, did_you_mean
+from .pathfiles import SAMPLES_KEYS, sampled_duration, sampled_path
 from .paths import TimedPath, build_geometry
 from .planners import PLANNERS, SHARED_SETTINGS, TrackerSettings, planner_class
 from .planners.settings import whole_multiple
@@ -48,7 +49,7 @@ ROBOT_FIELDS = {
 }
 
 PATH_FIELDS = {
-    "type": Field("str", choices=("line", "circle", "waypoints")),
+    "type": Field("str", choices=("line", "circle", "waypoints", "samples")),
     "duration": Field("float", 10.0),
     "direction": Field("floats", None),
     "length": Field("float", None),
@@ -60,10 +61,12 @@ PATH_FIELDS = {
     "clockwise": Field("bool", False),
     "points": Field("points", None),
     "relative": Field("bool", False),
+    "file": Field("str", None),
+    "rest": Field("bool", True),
 }
 
 MAX_STEPS = 1_000_000  # a run beyond this is a typo, not a plan
-_NEEDS = {"line": ("direction", "length"), "circle": (), "waypoints": ("points",)}
+_NEEDS = {"line": ("direction", "length"), "circle": (), "waypoints": ("points",), "samples": ("file",)}
 _DEFAULT_PLANNER = "pmke"
 
 
@@ -147,6 +150,8 @@ def config_from_dict(raw: Any, base: Path | None = None, source: Path | None = N
         robot_raw = dict(robot_raw, max_acceleration=[robot_raw["max_acceleration"]])
     rsec = validate_section("robot", robot_raw, ROBOT_FIELDS)
     psec = validate_section("path", raw.get("path"), PATH_FIELDS)
+    if psec["type"] == "samples":
+        psec["duration"] = sampled_duration(raw["path"], psec, base)
     if not psec["duration"] > 0:
         raise ConfigError(f"path.duration: must be > 0 (got {psec['duration']})")
     name, dt, sections = _planner_section(raw.get("planner"))
@@ -156,7 +161,7 @@ def config_from_dict(raw: Any, base: Path | None = None, source: Path | None = N
     robot = _robot(rsec, base)
     q_init = _q_init(rsec, robot)
     check_model(robot, q_init)
-    path = _path(psec, robot, q_init)
+    path = sampled_path(psec, robot, q_init) if psec["type"] == "samples" else _path(psec, robot, q_init)
     cfg = Config(robot, path, q_init, name, dt, {}, source, sections)
     cfg.settings(name)  # the config's own planner must be runnable as written
     check_reachable(robot, path, q_init, dt)
@@ -250,8 +255,12 @@ def _robot_echo(sec: dict, robot: Robot, q_init: np.ndarray) -> dict[str, Any]:
 
 
 def _path_echo(sec: dict) -> dict[str, Any]:
-    """The path section as resolved: keys that do not apply to its type (left null) are dropped."""
-    return {k: v for k, v in sec.items() if v is not None}
+    """The path section as resolved: keys that do not apply to its type (left null) are dropped.
+
+    A samples path keeps only its own keys (its duration comes from the file)."""
+    if sec["type"] == "samples":
+        return {k: sec[k] for k in SAMPLES_KEYS}
+    return {k: v for k, v in sec.items() if v is not None and k not in ("file", "rest")}
 
 
 def _robot(sec: dict, base: Path | None) -> Robot:

@@ -13,13 +13,13 @@ from conftest import ROOT
 
 # Lowest first. A module may import its own layer and the layers below it.
 LAYERS = [
-    ["pmke.exceptions", "pmke.timing", "pmke.spline", "pmke.output", "pmke.schema"],
+    ["pmke.exceptions", "pmke.timing", "pmke.spline", "pmke.output", "pmke.schema", "pmke.yamlio"],
     ["pmke.registry", "pmke.model", "pmke.urdf"],
-    ["pmke.robot", "pmke.paths", "pmke.costs", "pmke.motion", "pmke.validate"],
+    ["pmke.robot", "pmke.paths", "pmke.samples", "pmke.pathfiles", "pmke.costs", "pmke.motion", "pmke.validate"],
     ["pmke.planners"],  # the package and every planner module in it
     ["pmke.metrics", "pmke.reach", "pmke.result"],
     ["pmke.config"],
-    ["pmke.api", "pmke.report", "pmke.bench"],
+    ["pmke.api", "pmke.report", "pmke.bench", "pmke.export"],
     ["pmke.compare"],
     ["pmke"],  # the package's public API
     ["viz"],  # reads results; never imported by the planning core

@@ -1,0 +1,138 @@
+"""User paths from timestamped sample files (``path: {type: samples}``), checked against the analytic paths."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import yaml
+from conftest import ARMS, PAPER, URDF
+
+import pmke
+
+SIM1 = yaml.safe_load((PAPER / "sim1.yaml").read_text())
+SIM1["robot"]["urdf"] = str(URDF)
+
+
+def _sim1_samples(tmp_path, name="line.csv", step=0.001, **path):
+    """The samples of sim 1's line, written to a file, and a config that reads them."""
+    line = pmke.load_config(PAPER / "sim1.yaml")
+    t = np.arange(0.0, line.path.duration + 1e-12, step)
+    table = np.column_stack([t, line.path.sample(t)[0]])
+    file = tmp_path / name
+    if name.endswith(".csv"):
+        np.savetxt(file, table, delimiter=",", header="t,x,y", comments="")
+    elif name.endswith(".npy"):
+        np.save(file, table)
+    else:
+        np.savez(file, t=table[:, 0], x=table[:, 1], y=table[:, 2])
+    raw = copy.deepcopy(SIM1)
+    raw["path"] = {"type": "samples", "file": name, **path}
+    cfg = tmp_path / "samples.yaml"
+    cfg.write_text(yaml.safe_dump(raw))
+    return line, cfg
+
+
+@pytest.mark.parametrize("planner", ["lsv", "pmke"])
+def test_a_samples_path_reproduces_the_line_configs_motion(tmp_path, planner):
+    line, cfg = _sim1_samples(tmp_path)
+    sampled = pmke.load_config(cfg)
+    assert sampled.path.duration == line.path.duration
+    a, b = pmke.plan(line, planner), pmke.plan(sampled, planner)
+    assert b.ok, b.status_reason
+    assert np.max(np.linalg.norm(a.motion.x - b.motion.x, axis=1)) < 1e-9
+    assert np.max(np.linalg.norm(b.motion.x_ref - line.path.sample(b.motion.t)[0], axis=1)) < 1e-9
+
+
+@pytest.mark.parametrize("name", ["line.npy", "line.npz"])
+def test_npy_and_npz_files_give_the_csv_path(tmp_path, name):
+    _, csv_cfg = _sim1_samples(tmp_path, step=0.05)
+    _, other = _sim1_samples(tmp_path, name, step=0.05)
+    t = np.linspace(0, 10, 777)
+    np.testing.assert_allclose(pmke.load_config(other).path.sample(t)[0],
+                               pmke.load_config(csv_cfg).path.sample(t)[0], atol=1e-15)
+
+
+def test_rest_clamps_the_end_velocities_and_relative_offsets_the_samples(tmp_path):
+    line, cfg = _sim1_samples(tmp_path, step=0.5)
+    rest = pmke.load_config(cfg).path
+    assert np.all(rest.sample([0.0, 10.0])[1] == 0)
+    raw = yaml.safe_load(cfg.read_text())
+    raw["path"]["rest"] = False
+    cfg.write_text(yaml.safe_dump(raw))
+    free = pmke.load_config(cfg).path
+    assert np.max(np.abs(free.sample([0.0, 10.0])[1])) > 1e-6  # not-a-knot: what the samples imply
+    # offsets: the same samples moved by a metre are read from the end effector at q_init
+    table = np.loadtxt(tmp_path / "line.csv", delimiter=",", skiprows=1)
+    table[:, 1:] += 1.0
+    np.savetxt(tmp_path / "line.csv", table, delimiter=",", header="t,x,y", comments="")
+    raw["path"].update(rest=True, relative=True)
+    cfg.write_text(yaml.safe_dump(raw))
+    t = np.linspace(0, 10, 41)
+    np.testing.assert_allclose(pmke.load_config(cfg).path.sample(t)[0], rest.sample(t)[0], atol=1e-12)
+
+
+def test_pose_samples_turn_the_tool_and_their_rates_are_the_orientations_derivative(tmp_path):
+    cfg = pmke.load_config(ARMS / "ur5_pose_line.yaml")
+    P = cfg.robot.frame_placement(cfg.q_init)
+    t = np.linspace(0, 4, 41)
+    s = 0.5 * (1 - np.cos(np.pi * t / 4))
+    p = P.translation + np.outer(s, [0.05, 0.02, 0.0])
+    quats = [pin.Quaternion(pin.exp3(np.array([0.1, 0, 0.3]) * si) @ P.rotation) for si in s]
+    xyzw = np.array([[q.x, q.y, q.z, q.w] for q in quats])
+    np.savetxt(tmp_path / "pose.csv", np.column_stack([t, p, xyzw]), delimiter=",",
+               header="t,x,y,z,qx,qy,qz,qw", comments="")
+    raw = yaml.safe_load((ARMS / "ur5_pose_line.yaml").read_text())
+    raw["path"] = {"type": "samples", "file": "pose.csv"}
+    (tmp_path / "pose.yaml").write_text(yaml.safe_dump(raw))
+    path = pmke.load_config(tmp_path / "pose.yaml").path
+    # the interpolated orientation passes through every sample's
+    for k in (0, 13, 40):
+        R = pin.exp3(path.sample(t[k])[0][0, 3:])
+        assert np.linalg.norm(pin.log3(R @ quats[k].matrix().T)) < 1e-9
+    # angular rate: the world-frame derivative of the orientation, by central differences
+    h, tt = 1e-4, np.array([0.3, 1.7, 3.1])  # log3 near pi (this tool) limits the difference to ~1e-7
+    x, xd, _ = path.sample(tt)
+    for k, tk in enumerate(tt):
+        Rp, Rm = (pin.exp3(path.sample(tk + d)[0][0, 3:]) for d in (h, -h))
+        np.testing.assert_allclose(xd[k, 3:], pin.log3(Rp @ Rm.T) / (2 * h), atol=1e-6)
+    result = pmke.plan(pmke.load_config(tmp_path / "pose.yaml"), "lsv")
+    assert result.ok and result.metrics["max_orientation_error"] < 1e-9
+
+
+CSV_CASES = {
+    "unsorted": ("t,x,y\n0,{x0},{y0}\n2,0.5,0.3\n1,0.5,0.3\n", "row 3", "is before"),
+    "repeated": ("t,x,y\n0,{x0},{y0}\n1,0.5,0.3\n1,0.5,0.3\n", "row 3", "repeats"),
+    "too_few": ("t,x,y\n0,{x0},{y0}\n", "1 row(s)", "at least 2"),
+    "nan": ("t,x,y\n0,{x0},{y0}\n1,nan,0.3\n", "row 2", "finite"),
+    "columns": ("t,x,z\n0,{x0},{y0}\n1,0.5,0.3\n", "columns t, x, z", "expected t, x, y"),
+    "ragged": ("t,x,y\n0,{x0},{y0}\n1,0.5\n", "row 2", "2 values for 3 columns"),
+    "text": ("t,x,y\n0,{x0},{y0}\n1,abc,0.3\n", "row 2", "not a number"),
+    "start": ("t,x,y\n0,0.9,0.9\n1,0.5,0.3\n", "row 1", "set path.relative"),
+}
+
+
+@pytest.mark.parametrize("case", list(CSV_CASES))
+def test_malformed_sample_files_are_one_line_naming_the_row(case, tmp_path, cli, one_line_error):
+    text, *needles = CSV_CASES[case]
+    x0, y0 = pmke.load_config(PAPER / "sim1.yaml").path.sample(0.0)[0][0]
+    (tmp_path / "p.csv").write_text(text.format(x0=x0, y0=y0))
+    raw = copy.deepcopy(SIM1)
+    raw["path"] = {"type": "samples", "file": "p.csv"}
+    (tmp_path / "run.yaml").write_text(yaml.safe_dump(raw))
+    out = tmp_path / "out"
+    one_line_error(cli("run", str(tmp_path / "run.yaml"), "--out", str(out)), "p.csv", *needles)
+    assert not out.exists()
+
+
+def test_a_non_unit_quaternion_and_a_stray_duration_are_refused(tmp_path, cli, one_line_error):
+    raw = yaml.safe_load((ARMS / "ur5_pose_line.yaml").read_text())
+    raw["path"] = {"type": "samples", "file": "q.csv"}
+    (tmp_path / "q.csv").write_text("t,x,y,z,qx,qy,qz,qw\n0,0,0,0,0,0,0,1\n1,0,0,0,0,0,0.5,1\n")
+    (tmp_path / "run.yaml").write_text(yaml.safe_dump(raw))
+    one_line_error(cli("run", str(tmp_path / "run.yaml")), "q.csv", "row 2", "not a unit quaternion")
+    raw["path"]["duration"] = 5.0
+    (tmp_path / "run.yaml").write_text(yaml.safe_dump(raw))
+    one_line_error(cli("run", str(tmp_path / "run.yaml")), "path.duration", "from the file")
