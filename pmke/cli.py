@@ -61,6 +61,23 @@ def _cmd_bench(args: argparse.Namespace) -> None:
         print(format_bench(bench(config, repeat=args.repeat, with_global=args.with_global)))
 
 
+def _cmd_export(args: argparse.Namespace) -> None:
+    from .export import export
+
+    path = export(args.run_dir, args.format, args.out, args.rate, args.allow_invalid)
+    print(f"wrote {path}")
+
+
+def _rate(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of samples per second, got {text!r}") from None
+    if not value > 0 or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
+
+
 def _cmd_robots(args: argparse.Namespace) -> None:
     from .registry import available
     from .robot import load_robot
@@ -117,6 +134,14 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--global", dest="with_global", action="store_true", help="time one GLOBAL run too")
     b.add_argument("--repeat", type=_positive_int, default=7, help="runs per planner; medians are reported")
     b.set_defaults(func=_cmd_bench)
+
+    e = sub.add_parser("export", help="a planned motion as a controller trajectory (CSV, or JointTrajectory JSON)")
+    e.add_argument("run_dir", help="a result folder (result.json and motion.npz)")
+    e.add_argument("--format", choices=("csv", "json"), default="csv", help="csv (default) or json")
+    e.add_argument("--out", help="file to write (default: RUN_DIR/trajectory.FORMAT)")
+    e.add_argument("--rate", type=_rate, help="resample to this many samples per second (default: the planner's)")
+    e.add_argument("--allow-invalid", action="store_true", help="export a motion whose status is not ok")
+    e.set_defaults(func=_cmd_export)
 
     sub.add_parser("robots", help="list the arms loadable by name").set_defaults(func=_cmd_robots)
 
