@@ -26,7 +26,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from .costs import COSTS
 from .exceptions import ConfigError, PmkeError, SettingsError, did_you_mean
@@ -37,6 +36,7 @@ from .planners.settings import whole_multiple
 from .reach import check_model, check_reachable
 from .robot import TASK_ROWS, Robot, load_robot
 from .schema import Field, validate_section
+from .yamlio import read_yaml
 
 ROBOT_FIELDS = {
     "urdf": Field("str", None),
@@ -91,7 +91,10 @@ class Config:
 
     @property
     def name(self) -> str:
-        return self.source.stem if self.source else "run"
+        """The file's stem, printable: a byte that is not UTF-8 becomes U+FFFD (it names folders and tables)."""
+        if not self.source:
+            return "run"
+        return self.source.stem.encode("utf-8", "surrogateescape").decode("utf-8", "replace")
 
     def settings(self, name: str | None = None) -> TrackerSettings:
         """Typed settings of planner ``name`` (default: the config's planner); ConfigError if they cannot hold."""
@@ -122,14 +125,7 @@ def load_config(path: str | Path) -> Config:
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"{path}: no such config file")
-    try:
-        raw = yaml.safe_load(path.read_text())
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark else ""
-        raise ConfigError(f"{path}: YAML syntax error{where}: {getattr(exc, 'problem', exc)}") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot read: {exc}") from None
+    raw = read_yaml(path)
     try:
         return config_from_dict(raw, base=path.parent, source=path)
     except PmkeError as exc:
