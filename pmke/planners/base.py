@@ -12,6 +12,7 @@ the Jacobian was near-singular.
 
 from __future__ import annotations
 
+import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from typing import ClassVar
@@ -26,9 +27,14 @@ from ..paths import TimedPath
 from .settings import TrackerSettings
 from .tracker import StepResult, Tracker
 
-__all__ = ["Planner", "Progress", "StepResult", "Tracker", "run_tracking"]
+__all__ = ["DeadlineReached", "Planner", "Progress", "StepResult", "Tracker", "run_tracking"]
 
 Progress = Callable[[str], None]
+_CHECK_EVERY = 32  # IK steps between two looks at the clock
+
+
+class DeadlineReached(PlannerError):
+    """A planner was stopped by its caller's deadline before the end of the path (GLOBAL's starts)."""
 
 
 class Planner(ABC):
@@ -47,6 +53,7 @@ class Planner(ABC):
         if type(settings) is not self.Settings:
             raise TypeError(f"planner {self.name} takes {self.Settings.__name__}, not {type(settings).__name__}")
         self.settings, self.progress = settings, progress
+        self.deadline: float | None = None  # time.perf_counter() value past which plan() stops (DeadlineReached)
 
     @classmethod
     def supports(cls, model: ArmModel) -> str | None:
@@ -80,11 +87,13 @@ def run_tracking(
     dt: float,
     tracker: Tracker,
     secondary: Callable[[int, np.ndarray, np.ndarray], np.ndarray | None] | None = None,
+    deadline: float | None = None,
 ) -> Motion:
     """Integrate eq. (2) over the whole path.
 
     ``secondary(i, q_i, qd_history)`` returns ``dq0`` for step i (or None);
-    ``qd_history`` holds the velocities of the steps done so far.
+    ``qd_history`` holds the velocities of the steps done so far. Past ``deadline``
+    (a ``time.perf_counter()`` value) it raises :class:`DeadlineReached`.
     """
     n_steps = path.steps(dt)
     t = np.arange(n_steps + 1) * dt
@@ -96,6 +105,8 @@ def run_tracking(
     q[0] = q_init
     singular_time = None
     for i in range(n_steps):
+        if deadline is not None and i % _CHECK_EVERY == 0 and time.perf_counter() > deadline:
+            raise DeadlineReached(f"stopped by the deadline at t = {t[i]:g} s of {t[-1]:g} s")
         dq0 = secondary(i, q[i], qd[:i]) if secondary else None
         # from rest, to rest: the previous step (none before the first) and the steps left
         r = tracker.step(q[i], x_ref[i + 1], dq0, qd[i - 1] * dt if i else np.zeros(model.nv), n_steps - i)

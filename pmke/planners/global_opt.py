@@ -29,10 +29,11 @@ import numpy as np
 from scipy.interpolate import CubicSpline, PchipInterpolator
 
 from ..costs import VelocityMetricCost, get_cost
+from ..exceptions import PlannerError
 from ..model import ArmModel, redundancy
 from ..motion import Motion
 from ..paths import TimedPath
-from .base import Planner, Tracker, run_tracking
+from .base import DeadlineReached, Planner, Tracker, run_tracking
 from .pmke import PMKE
 from .selfmotion import dp_sweep, knot_energy
 from .settings import GlobalSettings, PMKESettings, WPinvSettings
@@ -69,10 +70,15 @@ class _Run:
         self.cfg, self.robot, self.path, self.q_init, self.report = cfg, robot, path, q_init, report
         self.cost = get_cost(cfg.cost)
         self.t0 = time.perf_counter()
-        self.deadline = self.t0 + cfg.time_limit
         self.N = path.steps(cfg.dt)
         self.t = np.arange(self.N + 1) * cfg.dt
         self.x_ref = path.sample(self.t)[0]
+        # Time kept back for assembling the motion at the end, then the searches' deadlines.
+        self.reserve = self._assembly_time()
+        self.deadline = self.t0 + cfg.time_limit - self.reserve
+        self.until = self.t0 + 0.6 * cfg.time_limit - self.reserve
+        self.fallback: tuple[str, np.ndarray] | None = None  # the first start that tracked the whole path
+        self.row_time = 0.0  # seconds per sample of a projection onto the path, as measured
         # The coarse grid keeps every k-th sample, but never fewer than 100 steps.
         self.k = max(1, min(cfg.coarse_factor, self.N // 100))
         idx = np.arange(0, self.N + 1, self.k)
@@ -90,10 +96,10 @@ class _Run:
             self.report(f"[{now - self.t0:5.1f} s] {msg}")
 
     # ---- starts ---------------------------------------------------------
-    def _tracked(self, secondary: Callable | None = None) -> np.ndarray:
+    def _tracked(self, secondary: Callable | None = None, deadline: float | None = None) -> np.ndarray:
         cfg = self.cfg
         tracker = Tracker(self.robot, cfg.singular_threshold, cfg.corrections, dt=cfg.dt)
-        return run_tracking(self.robot, self.path, self.q_init, cfg.dt, tracker, secondary).q
+        return run_tracking(self.robot, self.path, self.q_init, cfg.dt, tracker, secondary, deadline).q
 
     def _pmke_settings(self) -> PMKESettings:
         """PMKE at its defaults, with GLOBAL's IK step and cost: the PMKE start."""
@@ -114,16 +120,18 @@ class _Run:
         """(name, maker) pairs; a maker returns a full-grid or coarse-grid joint trajectory."""
         cfg, robot = self.cfg, self.robot
         pmke = PMKE(self._pmke_settings())
+        pmke.deadline = self.until
         # The near-optimal starts first: their optima let the later starts be abandoned early.
         out = [("pmke", lambda: pmke.plan(robot, self.path, self.q_init).q)]
         metric = isinstance(self.cost, VelocityMetricCost)
         if metric:
             wpinv = WeightedPinv(WPinvSettings(dt=cfg.dt, singular_threshold=cfg.singular_threshold,
                                                corrections=cfg.corrections, cost=cfg.cost))
+            wpinv.deadline = self.until
             out.append(("wpinv", lambda: wpinv.plan(robot, self.path, self.q_init).q))
         if redundancy(robot) == 1 and metric:
             out.append(("dp", self._dp))
-        out.append(("lsv", self._tracked))
+        out.append(("lsv", lambda: self._tracked(deadline=self.until)))
         lo, hi = self.box()
         targets = np.random.default_rng(0).uniform(lo, hi, size=(cfg.random_starts, robot.nv))
         out += [(f"random{k + 1}", lambda g=g: self._random(g)) for k, g in enumerate(targets)]
@@ -133,7 +141,7 @@ class _Run:
         """A drift start, unless the DP sweep has already covered every self-motion branch."""
         if self.swept:
             return None
-        return self._tracked(self._drift(target))
+        return self._tracked(self._drift(target), self.until)
 
     def box(self) -> tuple[np.ndarray, np.ndarray]:
         span = self.cfg.dp_span
@@ -166,9 +174,13 @@ class _Run:
         Q = make()
         if Q is None:
             return
+        if len(Q) == self.N + 1 and self.fallback is None:
+            self.fallback = (name, np.array(Q, float))
         Q = np.array(Q[self.idx] if len(Q) == self.N + 1 else Q, float)
         Q[0] = self.q_init
+        began = time.perf_counter()
         Q, ok = P.project(Q)
+        self.row_time = max(self.row_time, (time.perf_counter() - began) / len(Q))
         if not ok or not np.all(np.isfinite(Q)):
             self.notes.append(f"start {name}: could not be projected onto the path")
             return
@@ -192,17 +204,19 @@ class _Run:
         return None
 
     def solve(self) -> Motion:
-        until = self.t0 + 0.6 * self.cfg.time_limit
         self.say(f"{self.N} steps, redundancy {self.robot.nv - self.robot.m}, time limit {self.cfg.time_limit:g} s",
                  force=True)
         initial: dict[str, float] = {}
         polished: dict[str, float] = {}
         for name, make in self.starts():
-            if initial and time.perf_counter() > until:  # the first start always runs
+            if time.perf_counter() > self.until:
                 self.notes.append(f"time limit reached before start {name}")
                 break
             try:
-                self._polish_start(name, make, initial, polished, until)
+                self._polish_start(name, make, initial, polished, self.until)
+            except DeadlineReached:
+                self.notes.append(f"time limit reached during start {name}")
+                break
             except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
                 self.notes.append(f"start {name} failed: {exc}")
         return self._fine(initial, polished)
@@ -223,41 +237,75 @@ class _Run:
         fine = PathProblem(self.robot, self.x_ref, np.full(self.N, cfg.dt), self.cost)
         results = []
         for name, Qc in self._finalists():
+            # the projection onto the full grid is not interruptible: start it only if it fits
+            if time.perf_counter() + 1.5 * self.row_time * (self.N + 1) > self.deadline:
+                self.notes.append(f"time limit reached before the full-grid polish of start {name}")
+                break
             Q0, ok = fine.project(CubicSpline(self.t[self.idx], Qc, axis=0)(self.t)) if self.k > 1 else (Qc, True)
             if not ok:
                 continue
             res = fine.polish(Q0, cfg.polish_iterations, self.deadline, lambda s: self.say(f"full grid: {s}"), tol=1e-8)
             self.say(f"full grid, start {name}: {res.energy:.4e} J s ({res.message})", force=True)
             results.append(((fine.violation(res.Q) > 1e-9, res.energy), name, res))
+        timed_out = any("time limit" in n for n in self.notes)
         trouble = []
         if results:
             _, name, res = min(results, key=lambda r: r[0])
             Q, extra = res.Q, {"full_grid_iterations": res.iterations, "message": res.message}
-            if res.message == "time limit" or any("time limit" in n for n in self.notes):
-                trouble.append(("time_limit", f"stopped by the {cfg.time_limit:g} s time limit; the best motion so "
-                                              "far may not be the optimum"))
-        else:  # no start survived: LSV's motion, reported as a failure, never as the optimum
-            Q, name, extra = self._tracked(), "lsv (fallback)", {"message": "no start could be polished"}
-            trouble.append(("optimiser_failed", "no start could be polished onto the path; the motion is LSV's"))
+            timed_out = timed_out or res.message == "time limit"
+        else:
+            name, Q = self._fallback(timed_out)
+            extra = {"message": "no start could be polished on the full grid"}
+            if not timed_out:
+                trouble.append(("optimiser_failed", f"no start could be polished onto the path; the motion is "
+                                                    f"{name}'s"))
+        if timed_out:
+            trouble.append(("time_limit", f"stopped by the {cfg.time_limit:g} s time limit; the best motion so "
+                                          "far may not be the optimum"))
         info = {"starts": len(initial), "best_start": name,
                 "start_energies": {k: float(v) for k, v in polished.items()},
                 "start_initial_energies": {k: float(v) for k, v in initial.items()},
-                "coarse_step": float(self.k * cfg.dt), **extra,
-                "optimisation_time_s": time.perf_counter() - self.t0}
+                "coarse_step": float(self.k * cfg.dt), **extra}
         if fine.violation(Q) > 1e-9:
             self.notes.append("no start found a tracking motion inside the joint limits")
         if self.notes:
             info["notes"] = self.notes
         motion = self._motion(Q, info)
         motion.trouble = trouble
+        motion.diagnostics["optimisation_time_s"] = time.perf_counter() - self.t0
         return motion
+
+    def _fallback(self, timed_out: bool) -> tuple[str, np.ndarray]:
+        """When no start was polished on the full grid: the first start that tracked the whole path, unpolished,
+        else LSV's motion if there is time for it; else PlannerError."""
+        if self.fallback is not None:
+            name, Q = self.fallback
+            return f"{name} (unpolished)", Q
+        try:
+            return "lsv (fallback)", self._tracked(deadline=None if not timed_out else self.deadline)
+        except DeadlineReached:
+            raise PlannerError(f"planner global: its {self.cfg.time_limit:g} s time limit ran out before any start "
+                               f"tracked the whole path ({self.N:,} IK steps); raise planner.global.time_limit or "
+                               "use a longer planner.dt") from None
+
+    def _assembly_time(self) -> float:
+        """Seconds :meth:`_motion` will take on the full grid, from a few samples timed now (with a margin)."""
+        rows = self.x_ref[: min(16, self.N + 1)]
+        began = time.perf_counter()
+        self._kinematics(np.tile(self.q_init, (len(rows), 1)))
+        return 2.0 * (time.perf_counter() - began) * (self.N + 1) / len(rows) + 0.01
+
+    def _kinematics(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Task vectors and smallest singular values of the Jacobian at every row of Q."""
+        placements, jacobians = zip(*(self.robot.kinematics(q) for q in Q), strict=True)
+        x = np.array([self.robot.task_vector(p) for p in placements])
+        return x, np.linalg.svd(np.array(jacobians), compute_uv=False)[:, -1]
 
     def _motion(self, Q: np.ndarray, info: dict) -> Motion:
         robot, dt = self.robot, self.cfg.dt
         qd = np.zeros_like(Q)
         qd[:-1] = robot.difference(Q[:-1], Q[1:]) / dt
-        sigma = np.array([np.linalg.svd(robot.jacobian(q), compute_uv=False)[-1] for q in Q])
-        x = np.array([self.robot.forward(q) for q in Q])
+        x, sigma = self._kinematics(Q)
         low = np.flatnonzero(sigma < self.cfg.singular_threshold)
         when = float(self.t[low[0]]) if low.size else None
         return Motion(self.t, Q, qd, x, self.x_ref, sigma, when is not None, when, info)

@@ -22,4 +22,4 @@ class LSV(Planner):
     Settings = LSVSettings
 
     def _plan(self, model: ArmModel, path: TimedPath, q_init: np.ndarray) -> Motion:
-        return run_tracking(model, path, q_init, self.settings.dt, self.tracker(model))
+        return run_tracking(model, path, q_init, self.settings.dt, self.tracker(model), deadline=self.deadline)

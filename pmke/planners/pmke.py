@@ -60,7 +60,8 @@ class PMKE(Planner):
 
     def _plan(self, model: ArmModel, path: TimedPath, q_init: np.ndarray) -> Motion:
         state = _Predictor(self.settings, model, path)
-        motion = run_tracking(model, path, q_init, self.settings.dt, self.tracker(model), state.secondary)
+        motion = run_tracking(model, path, q_init, self.settings.dt, self.tracker(model), state.secondary,
+                              self.deadline)
         motion.diagnostics = state.diagnostics()
         if state.failed:
             first = state.messages[0] if state.messages else ""

@@ -166,12 +166,15 @@ class PathProblem:
         E = self.energy(Q)
         F, mu, it = E + self.penalty(Q), 1e-8, 0
         converged, message = False, "iteration limit"
+        last = 0.0  # the previous iteration's duration: no iteration starts that would end past the deadline
         while it < max_iter:
-            if time.perf_counter() > deadline:
+            began = time.perf_counter()
+            if began + last > deadline:
                 message = "time limit"
                 break
             it += 1
             trial = self._damped_step(Q, F, mu, tol)
+            last = time.perf_counter() - began
             if trial is None:
                 converged, message = True, "converged"
                 break

@@ -35,4 +35,4 @@ class WeightedPinv(Planner):
         return super().tracker(model, get_cost(self.settings.cost))
 
     def _plan(self, model: ArmModel, path: TimedPath, q_init: np.ndarray) -> Motion:
-        return run_tracking(model, path, q_init, self.settings.dt, self.tracker(model))
+        return run_tracking(model, path, q_init, self.settings.dt, self.tracker(model), deadline=self.deadline)
