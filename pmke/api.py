@@ -3,25 +3,37 @@
 from __future__ import annotations
 
 import time
-from pathlib import Path
+from pathlib import Path, PurePath
 
 from . import metrics, validate
-from .config import Config, load_config
+from .config import Config, config_from_dict, load_config
+from .exceptions import ConfigError
 from .planners import Progress, make_planner
 from .result import Result
 
 
-def plan(config: Config | str | Path, planner: str | None = None, progress: Progress | None = None) -> Result:
+def as_config(config: Config | dict | str | Path) -> Config:
+    """A :class:`Config` from a Config, a mapping (:func:`config_from_dict`) or a YAML file's path."""
+    if isinstance(config, Config):
+        return config
+    if isinstance(config, dict):
+        return config_from_dict(config)
+    if not isinstance(config, (str, PurePath)):
+        raise ConfigError(f"config: expected a Config, a mapping or the path of a YAML run file, got "
+                          f"{type(config).__name__}")
+    return load_config(config)
+
+
+def plan(config: Config | dict | str | Path, planner: str | None = None, progress: Progress | None = None) -> Result:
     """Run one planner on a configuration (``pmke run``); the result is checked and says so in ``status``.
 
     Args:
-        config: a :class:`Config` or the path of a YAML run file.
+        config: a :class:`Config`, a mapping like a run file's, or the path of a YAML run file.
         planner: planner name (``lsv``, ``pmke``, ``global``); default: the config's.
         progress: called with a line of text now and then on long work (GLOBAL);
             default: silent.
     """
-    if not isinstance(config, Config):
-        config = load_config(config)
+    config = as_config(config)
     name = planner or config.planner
     solver = make_planner(name, config.settings(name), progress)
     start = time.perf_counter()

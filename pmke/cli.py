@@ -44,10 +44,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_compare(args: argparse.Namespace) -> None:
     from viz.report import write_compare_artifacts
 
-    from .compare import default_configs, format_table, run_compare
+    from .compare import default_configs, format_table, planner_names, run_compare
 
     configs = args.configs or default_configs()
-    planners = [p.strip() for p in args.planners.split(",") if p.strip()]
+    planners = planner_names(args.planners)
     table = run_compare(configs, planners, args.out, progress=_progress, artifacts=write_compare_artifacts)
     print(format_table(table))
     print(f"wrote {args.out}/compare.json, compare.md and index.html (open {args.out}/index.html in a browser)")

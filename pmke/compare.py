@@ -11,8 +11,8 @@ import sysconfig
 from collections.abc import Callable
 from pathlib import Path
 
-from .api import plan
-from .config import Config, load_config
+from .api import as_config, plan
+from .config import Config
 from .exceptions import ConfigError
 from .output import staged
 from .planners import Progress, planner_class
@@ -35,8 +35,8 @@ def default_configs() -> list[Path]:
 
 
 def run_compare(
-    configs: list[str | Path | Config],
-    planners: list[str] | None = None,
+    configs: list[str | Path | Config | dict] | str | Path | Config,
+    planners: list[str] | str | None = None,
     out: str | Path | None = None,
     progress: Progress | None = None,
     artifacts: Artifacts | None = None,
@@ -49,10 +49,12 @@ def run_compare(
     table, results)`` adds (the command line adds the figures and replays), all
     of it at once. ``progress`` is called with a line per run (default: silent).
     """
-    planners = planners or ["lsv", "pmke"]
+    planners = planner_names(planners) if planners else ["lsv", "pmke"]
     for name in planners:
         planner_class(name)
-    loaded = [c if isinstance(c, Config) else load_config(c) for c in configs]
+    if isinstance(configs, (str, Path, Config, dict)):
+        configs = [configs]
+    loaded = [as_config(c) for c in configs]
     for cfg in loaded:
         for name in planners:
             cfg.settings(name)
@@ -80,6 +82,18 @@ def run_compare(
     if out is not None:
         write_compare(out, table, results, artifacts)
     return table
+
+
+def planner_names(planners: str | list[str] | tuple[str, ...]) -> list[str]:
+    """Planner names from a list or a comma-separated string (``"lsv,pmke"``)."""
+    if isinstance(planners, str):
+        planners = planners.split(",")
+    if not isinstance(planners, (list, tuple)) or not all(isinstance(p, str) for p in planners):
+        raise ConfigError(f"planners: expected a list of names or a comma-separated string, got {planners!r}"[:200])
+    names = [p.strip() for p in planners if p.strip()]
+    if not names:
+        raise ConfigError("planners: no planner named")
+    return names
 
 
 def _unique_names(configs: list) -> list[str]:

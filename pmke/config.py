@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 from dataclasses import dataclass, field
-from pathlib import Path
+from pathlib import Path, PurePath
 from typing import Any
 
 import numpy as np
@@ -35,7 +35,7 @@ from .planners import PLANNERS, SHARED_SETTINGS, TrackerSettings, planner_class
 from .planners.settings import whole_multiple
 from .reach import check_model, check_reachable
 from .robot import TASK_ROWS, Robot, load_robot
-from .schema import Field, validate_section
+from .schema import Field, plain, validate_section
 from .yamlio import read_yaml
 
 ROBOT_FIELDS = {
@@ -122,6 +122,9 @@ def _where(planner: str, key: str) -> str:
 
 def load_config(path: str | Path) -> Config:
     """Read, validate and load a YAML run file."""
+    if not isinstance(path, (str, PurePath)):
+        raise ConfigError(f"load_config: expected the path of a YAML run file (str or Path), got "
+                          f"{type(path).__name__}; for a mapping use config_from_dict")
     path = Path(path)
     if not path.is_file():
         raise ConfigError(f"{path}: no such config file")
@@ -133,7 +136,9 @@ def load_config(path: str | Path) -> Config:
 
 
 def config_from_dict(raw: Any, base: Path | None = None, source: Path | None = None) -> Config:
-    """Validate a configuration given as a mapping (as parsed from YAML)."""
+    """Validate a configuration given as a mapping (as parsed from YAML, or written in Python: numpy
+    arrays, tuples, numpy scalars and paths are taken for the lists, numbers and strings they stand for)."""
+    raw = plain(raw)
     if not isinstance(raw, dict):
         raise ConfigError("the file must hold a mapping with robot, path and planner sections")
     for key in raw:

@@ -11,7 +11,10 @@ import math
 import re
 from collections.abc import Callable
 from dataclasses import dataclass
+from pathlib import PurePath
 from typing import Any
+
+import numpy as np
 
 from .exceptions import ConfigError, did_you_mean
 
@@ -38,6 +41,22 @@ class Field:
         return self.default is _MISSING
 
 
+
+
+def plain(value: Any) -> Any:
+    """A config as Python callers write it, made what YAML gives: numpy arrays and tuples become lists,
+    numpy scalars Python numbers, paths strings (recursively; other values are left for the checks)."""
+    if isinstance(value, dict):
+        return {k: plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return plain(value.tolist())
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, PurePath):
+        return str(value)
+    return value
 
 
 def _is_number(v: Any) -> bool:
