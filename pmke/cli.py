@@ -10,10 +10,13 @@ valid (its ``status`` in result.json says why), 130 when interrupted.
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
+import threading
 from pathlib import Path
 
 from .exceptions import PmkeError
+from .output import check_destination
 
 EXIT_INVALID = 3  # pmke run wrote a motion whose status is not ok
 
@@ -30,8 +33,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     config = load_config(args.config)
     if args.planner:
         config.settings(args.planner)  # an unknown planner, or settings that cannot hold, before any work
+    out = Path(args.out) if args.out else Path("runs") / config.name / (args.planner or config.planner)
+    check_destination(out)
     result = plan(config, args.planner, progress=lambda msg: _progress(f"{args.planner or config.planner}: {msg}"))
-    out = Path(args.out) if args.out else Path("runs") / config.name / result.planner
     result.save(out)
     print(run_summary(result))
     print(f"wrote {out}/result.json and {out}/motion.npz")
@@ -48,9 +52,14 @@ def _cmd_compare(args: argparse.Namespace) -> None:
 
     configs = args.configs or default_configs()
     planners = planner_names(args.planners)
+    check_destination(args.out)
     table = run_compare(configs, planners, args.out, progress=_progress, artifacts=write_compare_artifacts)
     print(format_table(table))
-    print(f"wrote {args.out}/compare.json, compare.md and index.html (open {args.out}/index.html in a browser)")
+    for problem in table.get("artifact_problems", []):
+        print(f"pmke: warning: {problem}", file=sys.stderr)
+    index = Path(args.out) / "index.html"
+    page = f"index.html (open {index} in a browser)" if index.is_file() else "every run's result (no index.html)"
+    print(f"wrote {args.out}/compare.json, compare.md and {page}")
 
 
 def _cmd_bench(args: argparse.Namespace) -> None:
@@ -156,10 +165,25 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+class Terminated(Exception):
+    """SIGTERM arrived: unwind, so that staging folders are removed on the way out."""
+
+
+def _raise_terminated(signum: int, frame: object) -> None:
+    raise Terminated
+
+
+def handle_sigterm() -> None:
+    """Turn SIGTERM into :class:`Terminated` (from the main thread only, where signals arrive)."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGTERM, _raise_terminated)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Run the ``pmke`` command; returns the exit status (2 for a user error)."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    handle_sigterm()
     try:
         code = args.func(args)
     except PmkeError as exc:
@@ -168,6 +192,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("pmke: interrupted", file=sys.stderr)
         return 130
+    except Terminated:
+        print("pmke: terminated", file=sys.stderr)
+        return 143
     except BrokenPipeError:  # output piped into head and the like
         sys.stderr.close()
         return 0

@@ -13,12 +13,12 @@ from pathlib import Path
 
 from .api import as_config, plan
 from .config import Config
-from .exceptions import ConfigError
+from .exceptions import ConfigError, PmkeError
 from .output import staged
 from .planners import Progress, planner_class
 from .result import Result, write_folder
 
-Artifacts = Callable[[Path, dict, dict[str, dict[str, Result]]], None]
+Artifacts = Callable[[Path, dict, dict[str, dict[str, Result]]], list[str] | None]  # returns the problems
 
 REFERENCE = "pmke"
 
@@ -169,9 +169,15 @@ def write_compare(out: str | Path, table: dict, results: dict[str, dict[str, Res
     md = "# Kinetic-energy integral per planner (paper Table 5 layout)\n\n" + format_table(table, markdown=True)
     ran = {c: {p: r for p, r in per.items() if isinstance(r, Result)} for c, per in results.items()}
     with staged(out) as tmp:  # the whole comparison lands at once, or nothing does
-        write_folder(tmp, {"compare.json": table}, texts={"compare.md": md})
         for cfg_name, per in ran.items():
             for pname, r in per.items():
                 r.save(tmp / cfg_name / pname)
         if artifacts is not None:
-            artifacts(tmp, table, ran)
+            try:
+                problems = artifacts(tmp, table, ran) or []
+            except (PmkeError, OSError, ValueError) as exc:  # the planned results are kept whatever happens here
+                problems = [f"figures and replays not written: {str(exc).splitlines()[0] if str(exc) else exc!r}"]
+            if problems:
+                table["artifact_problems"] = problems
+                md += "\n" + "".join(f"- {p}\n" for p in problems)
+        write_folder(tmp, {"compare.json": table}, texts={"compare.md": md})

@@ -17,25 +17,76 @@ from pathlib import Path
 
 from .exceptions import ResultError
 
+_MARK = ".pmke-staging"  # inside every staging folder: the pid of the process writing it
+LAST = ("compare.md", "compare.json", "index.html")  # moved last: they link to everything else
 
-@contextmanager
-def staged(dest: str | Path) -> Iterator[Path]:
-    """Yield a temporary folder beside ``dest``; on success move its files into ``dest``."""
+
+def check_destination(dest: str | Path) -> Path:
+    """Refuse, before any work, a destination folder that could not be written: a file in its place
+    or on its way, or a place without write permission (ResultError, one line)."""
     dest = Path(dest)
     if dest.exists() and not dest.is_dir():
         raise ResultError(f"{dest}: exists and is not a folder")
+    parent = dest.resolve().parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise ResultError(f"{dest}: {parent} is a file, not a folder")
+    if not os.access(dest if dest.exists() else parent, os.W_OK | os.X_OK):
+        raise ResultError(f"{dest}: no permission to write in {dest if dest.exists() else parent}")
+    return dest
+
+
+def sweep_stale(parent: Path) -> list[Path]:
+    """Remove the staging folders in ``parent`` left by pmke processes that no longer run (a SIGKILL)."""
+    gone = []
+    for folder in parent.glob(".*.*"):
+        mark = folder / _MARK
+        try:
+            pid = int(mark.read_text())
+        except (OSError, ValueError):
+            continue  # not a pmke staging folder, or one being created
+        if not _alive(pid):
+            shutil.rmtree(folder, ignore_errors=True)
+            gone.append(folder)
+    return gone
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+@contextmanager
+def staged(dest: str | Path) -> Iterator[Path]:
+    """Yield a temporary folder beside ``dest``; on success move its files into ``dest``.
+
+    Into an existing folder the files go one by one, the index files (:data:`LAST`) last, so
+    an interrupted merge never leaves an index linking to results not yet there. Stale
+    staging folders of dead processes beside ``dest`` are swept first.
+    """
+    dest = check_destination(dest)
     try:
         dest.parent.mkdir(parents=True, exist_ok=True)
+        sweep_stale(dest.resolve().parent)
         tmp = Path(tempfile.mkdtemp(prefix=f".{dest.resolve().name or 'out'}.", dir=dest.resolve().parent))
+        (tmp / _MARK).write_text(str(os.getpid()))
     except OSError as exc:
         raise ResultError(f"{dest}: cannot write here: {exc.strerror or exc}") from None
     try:
         yield tmp
+        (tmp / _MARK).unlink()
         if not dest.exists():
             tmp.chmod(0o755)  # mkdtemp makes it private; outputs are meant to be shared
             tmp.rename(dest)
             return
-        for src in sorted(p for p in tmp.rglob("*") if p.is_file()):
+        files = sorted((p for p in tmp.rglob("*") if p.is_file()), key=lambda p: (p.name in LAST, str(p)))
+        for src in files:
             target = dest / src.relative_to(tmp)
             target.parent.mkdir(parents=True, exist_ok=True)
             os.replace(src, target)

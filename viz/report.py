@@ -31,14 +31,16 @@ th:first-child,td:first-child{text-align:left}th{background:#eee}
 .figs{display:flex;flex-wrap:wrap;gap:10px}.figs img{width:340px;border:1px solid #ddd}"""
 
 
-def write_compare_artifacts(out: Path, table: dict, results: dict[str, dict[str, pmke.Result]]) -> None:
-    """Write per-config figures and replay pages, and ``index.html``, into ``out``.
+def write_compare_artifacts(out: Path, table: dict, results: dict[str, dict[str, pmke.Result]]) -> list[str]:
+    """Write per-config figures and replay pages, and ``index.html``, into ``out``; return the problems.
 
-    Everything is produced in a temporary folder first and moved in at the end.
+    Everything is produced in a temporary folder first and moved in at the end. A replay
+    that cannot be built (a mesh file missing, say) is reported in its section of the
+    index and in the list returned, and costs nothing else.
     """
     out = Path(out)
     ref = table.get("reference")
-    sections = []
+    sections, problems = [], []
     with staged(out) as tmp:
         for cfg, per in results.items():
             order = ([ref] if ref in per else []) + [p for p in per if p != ref]  # the paper puts PMKE left
@@ -47,9 +49,15 @@ def write_compare_artifacts(out: Path, table: dict, results: dict[str, dict[str,
             figures.mkdir(parents=True)
             names = list(dict.fromkeys(p.stem for p in save_figures(make_figures(runs), figures)))
             stride = min(stride_for_rate(r.dt, COMPARE_KEYFRAME_RATE) for r in runs)
-            build_replay(runs, stride=stride).write_html(tmp / cfg / "replay.html")
-            sections.append(_section(cfg, runs, names))
+            try:
+                build_replay(runs, stride=stride).write_html(tmp / cfg / "replay.html")
+                missing = None
+            except (pmke.PmkeError, OSError, ValueError) as exc:
+                missing = f"{cfg}: replay not written: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
+                problems.append(missing)
+            sections.append(_section(cfg, runs, names, missing))
         (tmp / "index.html").write_text(_index(table, sections), encoding="utf-8")
+    return problems
 
 
 def markdown_table_html(markdown: str) -> str:
@@ -63,14 +71,14 @@ def markdown_table_html(markdown: str) -> str:
     return "<table>\n" + "\n".join(cells) + "\n</table>"
 
 
-def _section(cfg: str, runs: list[Run], figures: list[str]) -> str:
+def _section(cfg: str, runs: list[Run], figures: list[str], missing: str | None = None) -> str:
     c = html.escape(cfg)
+    replay = (f'<strong>{html.escape(missing)}</strong>' if missing else f'<a href="{c}/replay.html">3D replay</a> '
+              f"(planners side by side, left to right: {', '.join(html.escape(r.label) for r in runs)})")
     folders = ", ".join(f'<a href="{c}/{html.escape(r.label)}/result.json">{html.escape(r.label)}</a>' for r in runs)
     imgs = "".join(f'<a href="{c}/figures/{n}.svg"><img src="{c}/figures/{n}.png" alt="{c} {n}"></a>'
                    for n in figures)
-    return (f'<h2 id="{c}">{c}</h2>\n<p><a href="{c}/replay.html">3D replay</a> '
-            f"(planners side by side, left to right: {', '.join(html.escape(r.label) for r in runs)}) "
-            f"&middot; results: {folders}</p>\n<div class=\"figs\">{imgs}</div>")
+    return f'<h2 id="{c}">{c}</h2>\n<p>{replay} &middot; results: {folders}</p>\n<div class="figs">{imgs}</div>'
 
 
 def _index(table: dict, sections: list[str]) -> str:
