@@ -143,14 +143,17 @@ def format_table(table: dict, markdown: bool = False) -> str:
     """The Table 5 layout as aligned text (or Markdown)."""
     planners, ref = table["planners"], table["reference"]
     order = [ref] + [p for p in planners if p != ref]
-    head = ["config"] + [f"{p.upper()} [J s]" for p in order] + [f"{ref.upper()} time [s]", "not valid"]
+    head = (["config"] + [f"{p.upper()} [J s]" for p in order]
+            + ["worst tracking [m]", f"time [s] ({' / '.join(order)})", "not valid"])
     body = []
     for row in table["rows"]:
         cells = [row["config"]]
         for p in order:
             cells.append(_cell(row["planners"][p], p == row["reference"]))
-        own = row["planners"][ref]
-        cells.append(f"{own['wall_time']:.3f}" if "skipped" not in own else "-")
+        ran = [row["planners"][p] for p in order if "skipped" not in row["planners"][p]]
+        cells.append(f"{max(d['max_tracking_error'] for d in ran):.1e}" if ran else "-")
+        cells.append(" / ".join(f"{row['planners'][p]['wall_time']:.2f}" if "skipped" not in row["planners"][p]
+                                else "-" for p in order))
         bad = [f"{p}: {d['status_reason'].split(';')[0]}" for p, d in row["planners"].items()
                if d.get("status", "ok") != "ok"]
         cells.append("; ".join(bad) or "none")

@@ -21,6 +21,11 @@ Task spaces (rows of the task vector ``x``):
 from __future__ import annotations
 
 import dataclasses
+import os
+import sys
+import tempfile
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -306,11 +311,37 @@ def load_robot(
 
 
 def build_model(path: Path) -> pin.Model:
-    """Pinocchio's model of a URDF, ``<mimic>`` joints built as mimic joints (no coordinate of their own)."""
-    try:
-        return pin.buildModelFromUrdf(str(path), mimic=True)
-    except Exception as exc:
-        raise RobotError(f"{path}: Pinocchio cannot build the model: {str(exc).splitlines()[0]}") from None
+    """Pinocchio's model of a URDF, ``<mimic>`` joints built as mimic joints (no coordinate of their own).
+
+    urdfdom writes its complaints straight to the process's stderr; they are caught here and
+    the first becomes part of the one-line RobotError instead.
+    """
+    with _c_stderr() as said:
+        try:
+            return pin.buildModelFromUrdf(str(path), mimic=True)
+        except Exception as exc:
+            failure = str(exc).splitlines()[0]
+            first = next((ln.split("Error:", 1)[1].strip() for ln in said().splitlines() if "Error:" in ln), None)
+    raise RobotError(f"{path}: Pinocchio cannot build the model: {first or failure}")
+
+
+@contextmanager
+def _c_stderr() -> Iterator[Callable[[], str]]:
+    """Capture what C++ code writes to file descriptor 2; yields a function returning the text so far."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as sink:
+        os.dup2(sink.fileno(), 2)
+
+        def text() -> str:
+            sink.seek(0)
+            return sink.read().decode("utf-8", "replace")
+
+        try:
+            yield text
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
 
 
 def lock_closure(locked: list[str], mimics: dict[str, str]) -> list[str]:
