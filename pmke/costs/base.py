@@ -1,0 +1,139 @@
+"""The cost interface and the registry (see the package docstring)."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass
+from typing import ClassVar
+
+import numpy as np
+
+from ..exceptions import PmkeError, did_you_mean
+from ..model import ArmModel
+
+_FD = 1e-6  # finite-difference step for the q-Hessian of a rate, rad
+
+
+@dataclass(frozen=True)
+class RateDerivatives:
+    """``L`` and its derivatives at one (q, v): ``q``, ``v`` gradients; ``qq``, ``qv``, ``vv`` Hessian blocks.
+
+    ``qv[i, j] = d2L / dq_i dv_j``. The Hessian blocks are None unless asked for.
+    """
+
+    value: float
+    q: np.ndarray
+    v: np.ndarray
+    qq: np.ndarray | None = None
+    qv: np.ndarray | None = None
+    vv: np.ndarray | None = None
+
+
+class Cost(ABC):
+    """A rate ``L(q, v)`` to integrate along a motion (see the module docstring)."""
+
+    name: ClassVar[str]
+    unit: ClassVar[str]  # of the integral
+    rate_unit: ClassVar[str]
+    coupling: ClassVar[int] = 2  # consecutive samples one stage term couples
+
+    @abstractmethod
+    def rate(self, model: ArmModel, q: np.ndarray, v: np.ndarray) -> float:
+        """``L(q, v)``, in :attr:`rate_unit`."""
+
+    @abstractmethod
+    def derivatives(self, model: ArmModel, q: np.ndarray, v: np.ndarray, hessian: bool = False,
+                    qq: bool = True) -> RateDerivatives:
+        """``L`` with its gradient, and with its Hessian blocks when ``hessian``.
+
+        ``qq`` False leaves ``d2L/dq2`` zero (second order in the speed; a Gauss-Newton
+        Hessian for solvers that iterate anyway, saving its finite differences).
+        """
+
+    def derivatives_rows(self, model: ArmModel, P: np.ndarray, V: np.ndarray) -> RateDerivatives:
+        """:meth:`derivatives` with the Hessian at every row of ``P``, ``V`` (K, n): fields stacked on a first axis."""
+        rows = [self.derivatives(model, p, v, hessian=True) for p, v in zip(P, V, strict=True)]
+        fields = ("value", "q", "v", "qq", "qv", "vv")
+        return RateDerivatives(*(np.array([getattr(r, f) for r in rows]) for f in fields))
+
+    def curvature(self, model: ArmModel, q: np.ndarray) -> float:
+        """A typical diagonal entry of ``d2L/dv2`` at ``q`` (at rest): the scale optimisers and penalties use."""
+        vv = self.derivatives(model, q, np.zeros(model.nv), hessian=True).vv
+        return float(np.mean(np.diag(vv)))
+
+    def __repr__(self) -> str:
+        return f"<cost {self.name} [{self.unit}]>"
+
+
+class VelocityMetricCost(Cost):
+    """``L = 1/2 v^T W(q) v`` for a symmetric positive definite metric ``W(q)``.
+
+    Such a cost also has an instantaneous minimiser under ``J v = xd``, the
+    ``W``-weighted pseudoinverse, and a constant-speed transition cost, which the
+    self-motion sweep uses.
+    """
+
+    @abstractmethod
+    def metric(self, model: ArmModel, q: np.ndarray) -> np.ndarray:
+        """``W(q)``, (nv, nv)."""
+
+    @abstractmethod
+    def metric_derivative(self, model: ArmModel, q: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``W(q)`` and ``d(W(q) a)/dq`` at fixed ``a``."""
+
+    def rate(self, model: ArmModel, q: np.ndarray, v: np.ndarray) -> float:
+        return 0.5 * float(v @ self.metric(model, q) @ v)
+
+    def curvature(self, model: ArmModel, q: np.ndarray) -> float:
+        return float(np.mean(np.diag(self.metric(model, q))))
+
+    def derivatives(self, model: ArmModel, q: np.ndarray, v: np.ndarray, hessian: bool = False,
+                    qq: bool = True) -> RateDerivatives:
+        W, D = self.metric_derivative(model, q, v)
+        Wv = W @ v
+        Lq = 0.5 * (v @ D)
+        if not hessian:
+            return RateDerivatives(0.5 * float(v @ Wv), Lq, Wv)
+        Lqq = self._rate_qq(model, q, v, Lq) if qq else np.zeros((len(q), len(q)))
+        return RateDerivatives(0.5 * float(v @ Wv), Lq, Wv, Lqq, D.T, W)
+
+    def derivatives_rows(self, model: ArmModel, P: np.ndarray, V: np.ndarray) -> RateDerivatives:
+        n = model.nv
+        WD = [self.metric_derivative(model, p, v) for p, v in zip(P, V, strict=True)]
+        W, D = np.array([w for w, _ in WD]), np.array([d for _, d in WD])
+        Wv = np.einsum("kij,kj->ki", W, V)
+        Lq = 0.5 * np.einsum("ki,kij->kj", V, D)
+        Dp = np.array([[self.metric_derivative(model, model.integrate(p, e), v)[1] for e in np.eye(n) * _FD]
+                       for p, v in zip(P, V, strict=True)])  # (K, n perturbations, n, n)
+        K = (0.5 * np.einsum("ki,keij->kej", V, Dp) - Lq[:, None]) / _FD
+        return RateDerivatives(0.5 * np.einsum("ki,ki->k", V, Wv), Lq, Wv, 0.5 * (K + K.transpose(0, 2, 1)),
+                               D.transpose(0, 2, 1), W)
+
+    def _rate_qq(self, model: ArmModel, q: np.ndarray, v: np.ndarray, Lq: np.ndarray) -> np.ndarray:
+        """``d2L/dq2`` at fixed v, by forward differences of the analytic gradient."""
+        rows = [0.5 * (v @ self.metric_derivative(model, model.integrate(q, e), v)[1]) - Lq
+                for e in np.eye(len(q)) * _FD]
+        K = np.array(rows) / _FD
+        return 0.5 * (K + K.T)
+
+
+COSTS: dict[str, Cost] = {}
+
+
+def register(cls: type[Cost]) -> type[Cost]:
+    """Class decorator: make a cost known by its ``name``."""
+    COSTS[cls.name] = cls()
+    return cls
+
+
+class UnknownCost(PmkeError):
+    """A cost name that is not registered."""
+
+
+def get_cost(name: str | Cost) -> Cost:
+    """The registered cost called ``name`` (a :class:`Cost` is returned as it is)."""
+    if isinstance(name, Cost):
+        return name
+    if name not in COSTS:
+        raise UnknownCost(f"unknown cost '{name}'{did_you_mean(name, COSTS)}; known: {', '.join(COSTS)}")
+    return COSTS[name]
