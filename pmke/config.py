@@ -46,6 +46,8 @@ ROBOT_FIELDS = {
     "q_init": Field("floats", None),
     "locked_joints": Field("strs", None),
     "max_acceleration": Field("floats", None),
+    "gravity": Field("floats", None),
+    "torque_weights": Field("floats", None),
 }
 
 PATH_FIELDS = {
@@ -252,7 +254,9 @@ def _robot_echo(sec: dict, robot: Robot, q_init: np.ndarray) -> dict[str, Any]:
     """The robot section as resolved: the source given, the frame, task, start and locked joints used."""
     source = {"urdf": sec["urdf"]} if sec["urdf"] is not None else {"name": sec["name"]}
     return {**source, "ee_frame": robot.ee_frame, "task": robot.task, "q_init": q_init.tolist(),
-            "locked_joints": list(robot.locked_joints), "max_acceleration": robot.acceleration_limit.tolist()}
+            "locked_joints": list(robot.locked_joints), "max_acceleration": robot.acceleration_limit.tolist(),
+            "gravity": robot.gravity.tolist(),
+            **({"torque_weights": robot.torque_weights.tolist()} if robot.torque_weights is not None else {})}
 
 
 def _path_echo(sec: dict) -> dict[str, Any]:
@@ -281,7 +285,22 @@ def _robot(sec: dict, base: Path | None) -> Robot:
             raise ConfigError(f"robot.max_acceleration: give one number or {robot.nv} (one per joint of "
                               f"{robot.name}), each > 0, in rad/s^2 (m/s^2 for sliding joints); got {acc}")
         robot.set_acceleration_limit(acc if len(acc) == robot.nv else acc[0])
+    _dynamics(sec, robot)
     return robot
+
+
+def _dynamics(sec: dict, robot: Robot) -> None:
+    """``gravity`` (m/s^2, world frame; default Pinocchio's -9.81 z) and ``torque_weights`` (W of the torque cost)."""
+    if sec["gravity"] is not None:
+        if len(sec["gravity"]) != 3:
+            raise ConfigError(f"robot.gravity: give 3 numbers (m/s^2, world frame), got {len(sec['gravity'])}")
+        robot.set_gravity(sec["gravity"])
+    w = sec["torque_weights"]
+    if w is not None:
+        if len(w) not in (1, robot.nv) or not all(x >= 0 for x in w) or not any(x > 0 for x in w):
+            raise ConfigError(f"robot.torque_weights: give one number or {robot.nv} (one per joint of {robot.name}), "
+                              f"each >= 0 and not all 0; got {w}")
+        robot.torque_weights = np.array(w * robot.nv if len(w) == 1 else w, float)
 
 
 def _q_init(sec: dict, robot: Robot) -> np.ndarray:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .costs import COSTS, rates
+from .costs import COSTS, integral, rates
 from .model import ArmModel
 from .motion import Motion
 from .validate import accelerations
@@ -35,8 +35,8 @@ def running_integral(rate: np.ndarray, dt: float) -> np.ndarray:
 def cost_integrals(model: ArmModel, motion: Motion, known: dict[str, float] | None = None) -> dict[str, float]:
     """The integral of every registered cost along the motion, in each cost's unit (``known`` ones reused)."""
     known = known or {}
-    return {name: known[name] if name in known else
-            float(running_integral(rates(c, model, motion.q, motion.qd), motion.dt)[-1]) for name, c in COSTS.items()}
+    dts = np.full(len(motion.t) - 1, motion.dt)
+    return {name: known[name] if name in known else integral(c, model, motion.q, dts) for name, c in COSTS.items()}
 
 
 def tracking_errors(model: ArmModel, motion: Motion) -> np.ndarray:

@@ -11,7 +11,8 @@ kind of base or of joint:
 - kinematics: ``kinematics(q) -> (placement, J)``, ``forward``, ``jacobian``,
   ``task_vector``, ``task_error`` (m, and rad for orientation rows);
 - dynamics: ``mass_matrix(q)`` (kg m^2) and ``inertia_derivative(q, a)``,
-  which gives ``M(q)`` and ``d(M(q) a)/dq``;
+  which gives ``M(q)`` and ``d(M(q) a)/dq``; ``torques(q, v, a)`` (inverse dynamics
+  with the arm's gravity, N m) and ``torque_derivatives(q, v, a)``;
 - limits: ``lower``, ``upper`` (rad or m), ``velocity_limit`` (rad/s or m/s) and
   ``acceleration_limit`` (rad/s^2 or m/s^2).
 
@@ -55,6 +56,8 @@ class ArmModel(Protocol):
     def task_error(self, placement: pin.SE3, x_ref: np.ndarray) -> np.ndarray: ...
     def mass_matrix(self, q: np.ndarray) -> np.ndarray: ...
     def inertia_derivative(self, q: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]: ...
+    def torques(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray: ...
+    def torque_derivatives(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, ...]: ...
 
 
 def project(model: ArmModel, q: np.ndarray, x: np.ndarray, iters: int = 15, tol: float = 1e-11,

@@ -85,6 +85,7 @@ class Robot:
         self.model, self.name, self.task, self.ee_frame = model, name, task, ee_frame
         self.urdf, self.package_dirs, self.locked_joints = urdf, package_dirs, tuple(locked_joints)
         self.mimics: dict[str, str] = {}  # mimic joint -> the joint it follows
+        self.torque_weights: np.ndarray | None = None  # W of the torque cost (None: identity)
         self._data = model.createData()
         self.frame_id = _frame_id(model, ee_frame)
         self.joints = _joint_infos(model, name)
@@ -216,6 +217,25 @@ class Robot:
         M = dtau_da.copy()
         M[self._lower] = M.T[self._lower]
         return M, dtau_dq.copy()
+
+    @property
+    def gravity(self) -> np.ndarray:
+        """Gravity's acceleration in the world frame, m/s^2 (default Pinocchio's -9.81 z)."""
+        return self.model.gravity.linear.copy()
+
+    def set_gravity(self, g: np.ndarray) -> None:
+        self.model.gravity = pin.Motion(np.asarray(g, float), np.zeros(3))
+
+    def torques(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Joint torques ``tau = M(q) a + C(q, v) v + g(q)`` (N m, or N for sliding joints): Pinocchio's RNEA."""
+        return pin.rnea(self.model, self._data, self.to_pin(q), v, a).copy()
+
+    def torque_derivatives(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, ...]:
+        """``tau`` and its Jacobians ``dtau/dq``, ``dtau/dv``, ``dtau/da`` (= M) from one RNEA-derivatives pass."""
+        dq, dv, da = pin.computeRNEADerivatives(self.model, self._data, self.to_pin(q), v, a)
+        M = da.copy()
+        M[self._lower] = M.T[self._lower]
+        return self._data.tau.copy(), dq.copy(), dv.copy(), M
 
     def describe(self) -> dict:
         """Joints, limits, frames, DOF and the redundancy of each task space."""

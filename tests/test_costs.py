@@ -10,6 +10,7 @@ import pmke
 from pmke.costs import COSTS, stage, stage_derivatives, stage_derivatives_rows
 
 ROBOTS = [(str(URDF), "xy"), ("panda", "xyz"), ("ur5", "pose")]
+RATES = [name for name, c in COSTS.items() if c.coupling == 2]  # rates of (q, v); torque costs: test_torque.py
 
 
 def _robot(source, task):
@@ -21,7 +22,7 @@ def _numeric_grad(f, x, eps=1e-6):
 
 
 @pytest.mark.parametrize("source,task", ROBOTS)
-@pytest.mark.parametrize("name", list(COSTS))
+@pytest.mark.parametrize("name", RATES)
 def test_rate_derivatives_match_finite_differences(source, task, name):
     robot, cost = _robot(source, task), COSTS[name]
     rng = np.random.default_rng(3)
@@ -44,7 +45,7 @@ def _check_rate(robot, cost, q, v):
 
 
 @pytest.mark.parametrize("a", [0.0, 0.5])
-@pytest.mark.parametrize("name", list(COSTS))
+@pytest.mark.parametrize("name", RATES)
 def test_stage_derivatives_match_finite_differences(name, a):
     robot, cost = _robot("panda", "xyz"), COSTS[name]
     rng = np.random.default_rng(5)
@@ -69,7 +70,7 @@ def test_stage_derivatives_match_finite_differences(name, a):
 
 
 @pytest.mark.parametrize("a", [0.0, 0.5])
-@pytest.mark.parametrize("name", list(COSTS))
+@pytest.mark.parametrize("name", RATES)
 def test_batched_stage_derivatives_match_the_stage_by_stage_ones(name, a):
     """The whole-path solver's one-pass derivatives: the same numbers as the checked single-stage function."""
     robot, cost = _robot("panda", "xyz"), COSTS[name]

@@ -25,7 +25,7 @@ CASES = [("space3dof", "xy"), ("panda", "xyz"), ("panda", "pose")]
 
 @pytest.mark.parametrize("source,task", CASES)
 @pytest.mark.parametrize("seed", [0, 1, 2])
-@pytest.mark.parametrize("cost", list(pmke.COSTS))
+@pytest.mark.parametrize("cost", [n for n, c in pmke.COSTS.items() if c.coupling == 2])  # what the window takes
 def test_energy_gradient_matches_finite_differences(source, task, seed, cost):
     problem, z = _problem(source, task, seed, cost)
     _, grad = problem.objective(z)

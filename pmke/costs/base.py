@@ -56,6 +56,10 @@ class Cost(ABC):
         fields = ("value", "q", "v", "qq", "qv", "vv")
         return RateDerivatives(*(np.array([getattr(r, f) for r in rows]) for f in fields))
 
+    def stiffness(self, model: ArmModel, q: np.ndarray, h: float) -> float:
+        """A typical diagonal entry of one step's Hessian in ``q`` for steps of ``h`` s: what penalties scale to."""
+        return self.curvature(model, q) / h
+
     def curvature(self, model: ArmModel, q: np.ndarray) -> float:
         """A typical diagonal entry of ``d2L/dv2`` at ``q`` (at rest): the scale optimisers and penalties use."""
         vv = self.derivatives(model, q, np.zeros(model.nv), hessian=True).vv

@@ -8,6 +8,7 @@ import numpy as np
 
 from ..model import ArmModel
 from .base import Cost
+from .dynamic import TorqueCost, sample_integral
 
 
 @dataclass(frozen=True)
@@ -83,6 +84,13 @@ def rates(cost: Cost, model: ArmModel, q: np.ndarray, qd: np.ndarray) -> np.ndar
     return np.array([cost.rate(model, qi, vi) for qi, vi in zip(q, qd, strict=True)])
 
 
-def integral(cost: Cost, model: ArmModel, Q: np.ndarray, dts: np.ndarray, a: float = 0.0) -> float:
-    """Sum of the stage terms of the samples ``Q`` (N+1, n) over steps ``dts`` (N,), in ``cost.unit``."""
+def integral(cost: Cost, model: ArmModel, Q: np.ndarray, dts: np.ndarray, a: float = 0.0,
+             smooth: bool = False) -> float:
+    """Sum of the stage terms of the samples ``Q`` (N+1, n) over steps ``dts`` (N,), in ``cost.unit``.
+
+    A cost of the torques (:mod:`pmke.costs.dynamic`) sums over the samples instead; ``smooth``
+    gives the smoothed figure its optimisers minimise rather than the exact one.
+    """
+    if isinstance(cost, TorqueCost):
+        return sample_integral(cost, model, Q, dts, exact=not smooth)
     return float(sum(stage(cost, model, Q[k], Q[k + 1], h, a) for k, h in enumerate(dts)))

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solveh_banded
 
-from ..costs import Cost, get_cost, integral, stage_derivatives_rows
+from ..costs import Cost, TorqueCost, get_cost, integral, sample_terms, stage_derivatives_rows
 from ..model import ArmModel, project, project_rows
 from .penalty import LimitPenalty
 
@@ -73,7 +73,7 @@ class PathProblem:
     # ---- values -----------------------------------------------------
     def energy(self, Q: np.ndarray) -> float:
         """E(Q), in the cost's unit."""
-        return integral(self.cost, self.model, Q, self.dts)
+        return integral(self.cost, self.model, Q, self.dts, smooth=True)
 
     def violation(self, Q: np.ndarray) -> float:
         """Largest excursion past a limit (:meth:`LimitPenalty.violation`); 0 inside."""
@@ -101,6 +101,10 @@ class PathProblem:
         Sums of the cost's stage derivatives (:func:`pmke.costs.stage_derivatives`);
         q_0 is fixed, so the first stage contributes to q_1 only.
         """
+        if isinstance(self.cost, TorqueCost):  # three samples per term: exact gradient, Gauss-Newton blocks
+            _, g, Hd, B, B2 = sample_terms(self.cost, self.model, Q, self.dts)
+            self.limits.add_terms(Q, g, Hd, B, B2)
+            return g, Hd, B, B2
         n = self.n
         g = np.zeros((self.N + 1, n))
         Hd = np.zeros((self.N + 1, n, n))
@@ -147,7 +151,7 @@ class PathProblem:
         message is then ``abandoned: <reason>``.
         A motion left outside a limit gets the penalty raised (see the module docstring).
         """
-        self.limits.weight = _PENALTY * self.cost.curvature(self.model, Q[0]) / float(np.mean(self.dts))
+        self.limits.weight = _PENALTY * self.cost.stiffness(self.model, Q[0], float(np.mean(self.dts)))
         total = 0
         for _ in range(_RAISES + 1):
             res = self._polish(Q, max_iter - total, deadline, report, tol, abandon)

@@ -1,0 +1,179 @@
+"""Costs of the joint torques: what the motors pay (``torque``, ``electrical``).
+
+Their rate depends on the torques ``tau = RNEA(q, v, a)`` (Pinocchio's inverse
+dynamics, with the arm's gravity: the single source of torques), so on the
+accelerations too. On samples ``q_0..q_N`` with steps ``h_k`` (s) the speeds and
+accelerations are the motion's own differences, the arm at rest before ``t_0`` and
+after ``t_N`` (as :func:`pmke.validate.accelerations` has them)::
+
+    v_i = (q_{i+1} - q_i) / h_i  (v_N = 0),   a_i = (v_i - v_{i-1}) / hb_i  (v_{-1} = 0),
+
+``hb_i`` the mean of the steps around sample i; the integral is
+``sum_{i=0}^{N} hb_i l(tau_i, v_i)``, every sample's rate held for its step (for a
+uniform grid, ``dt`` times the sum over all N+1 samples). A sample couples
+``q_{i-1}, q_i, q_{i+1}`` (``coupling = 3``). :func:`sample_terms` gives the
+integral's exact gradient and its Gauss-Newton Hessian (the torques' second
+derivatives left out), block pentadiagonal, for the whole-path solver.
+"""
+
+from __future__ import annotations
+
+from abc import abstractmethod
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..model import ArmModel
+from .base import Cost, register
+
+
+@dataclass(frozen=True)
+class TorqueRateDerivatives:
+    """``l(tau, v)`` per sample (K,) and its derivatives: ``t`` (K, n), ``v``, ``tt``, ``tv`` (rows tau), ``vv``."""
+
+    value: np.ndarray
+    t: np.ndarray
+    v: np.ndarray
+    tt: np.ndarray
+    tv: np.ndarray
+    vv: np.ndarray
+
+
+class TorqueCost(Cost):
+    """A rate ``l(tau, v)`` of the joint torques and speeds (see the module docstring)."""
+
+    coupling = 3
+
+    def rate(self, model: ArmModel, q: np.ndarray, v: np.ndarray) -> float:
+        raise TypeError(f"cost {self.name} depends on accelerations: use pmke.costs.integral on a motion's samples")
+
+    def derivatives(self, model, q, v, hessian=False, qq=True):  # noqa: ANN001, ANN201
+        raise TypeError(f"cost {self.name} couples three samples: use pmke.costs.dynamic.sample_terms")
+
+    @abstractmethod
+    def torque_rate(self, model: ArmModel, tau: np.ndarray, v: np.ndarray, exact: bool = True) -> np.ndarray:
+        """``l`` at every row of ``tau``, ``v`` (K, n); ``exact`` False: the smoothed rate the optimisers use."""
+
+    @abstractmethod
+    def torque_derivatives(self, model: ArmModel, tau: np.ndarray, v: np.ndarray) -> TorqueRateDerivatives:
+        """The smoothed rate's derivatives at every row."""
+
+    @abstractmethod
+    def torque_weight(self, model: ArmModel) -> np.ndarray:
+        """The diagonal ``d2l/dtau2`` (n,): the scale of this cost in torque."""
+
+    def curvature(self, model: ArmModel, q: np.ndarray) -> float:
+        M = model.mass_matrix(q)
+        return float(np.mean(np.diag(M @ np.diag(self.torque_weight(model)) @ M)))
+
+    def stiffness(self, model: ArmModel, q: np.ndarray, h: float) -> float:
+        # a step's curvature in q: tau ~ M dq / h^2, held for h
+        return self.curvature(model, q) / h**3
+
+
+def torque_weights(model: ArmModel) -> np.ndarray:
+    """W of the torque cost, (n,): the robot's ``torque_weights`` (config ``robot.torque_weights``), else ones."""
+    w = getattr(model, "torque_weights", None)
+    return np.ones(model.nv) if w is None else np.asarray(w, float)
+
+
+@register
+class Torque(TorqueCost):
+    """``tau^T W tau`` (N^2 m^2), W diagonal; integral N^2 m^2 s: the torque norm integral."""
+
+    name = "torque"
+    unit = "N^2 m^2 s"
+    rate_unit = "N^2 m^2"
+
+    def torque_weight(self, model: ArmModel) -> np.ndarray:
+        return 2.0 * torque_weights(model)
+
+    def torque_rate(self, model: ArmModel, tau: np.ndarray, v: np.ndarray, exact: bool = True) -> np.ndarray:
+        return np.einsum("kj,j,kj->k", tau, torque_weights(model), tau)
+
+    def torque_derivatives(self, model: ArmModel, tau: np.ndarray, v: np.ndarray) -> TorqueRateDerivatives:
+        K, n = tau.shape
+        w = torque_weights(model)
+        zero = np.zeros((K, n, n))
+        return TorqueRateDerivatives(self.torque_rate(model, tau, v), 2.0 * w * tau, np.zeros((K, n)),
+                                     np.broadcast_to(np.diag(2.0 * w), (K, n, n)), zero, zero)
+
+
+def sample_motion(model: ArmModel, Q: np.ndarray, dts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Speeds V (N+1, n), accelerations A (N+1, n) and step weights hb (N+1,) of samples Q on steps dts."""
+    h = np.asarray(dts, float)
+    d = model.difference(Q[:-1], Q[1:]) / h[:, None]
+    z = np.zeros((1, Q.shape[1]))
+    V = np.vstack([d, z])
+    H = np.concatenate([h[:1], h, h[-1:]])
+    hb = 0.5 * (H[1:] + H[:-1])
+    A = (V - np.vstack([z, d])) / hb[:, None]
+    return V, A, hb
+
+
+def sample_integral(cost: TorqueCost, model: ArmModel, Q: np.ndarray, dts: np.ndarray, exact: bool = True) -> float:
+    """``sum_i hb_i l(tau_i, v_i)`` over the samples (see the module docstring), in ``cost.unit``."""
+    return float(np.sum(sample_rates(cost, model, Q, dts, exact)[1]))
+
+
+def sample_rates(cost: TorqueCost, model: ArmModel, Q: np.ndarray, dts: np.ndarray,
+                 exact: bool = True) -> tuple[np.ndarray, np.ndarray]:
+    """The rate ``l_i`` at every sample (N+1,) and its weighted terms ``hb_i l_i``."""
+    V, A, hb = sample_motion(model, Q, dts)
+    tau = np.array([model.torques(q, v, a) for q, v, a in zip(Q, V, A, strict=True)])
+    rate = cost.torque_rate(model, tau, V, exact)
+    return rate, hb * rate
+
+
+def sample_terms(cost: TorqueCost, model: ArmModel, Q: np.ndarray, dts: np.ndarray):
+    """Value, gradient g (N+1, n) and Gauss-Newton Hessian blocks of the smoothed integral.
+
+    Blocks as :meth:`pmke.planners.trajopt.PathProblem._energy_terms` wants them: diagonal
+    Hd (N+1, n, n), ``B_k = d2/dq_{k+1}dq_k`` (N, n, n), ``B2_k = d2/dq_{k+2}dq_k`` (N-1, n, n).
+    """
+    N, n = len(Q) - 1, Q.shape[1]
+    h = np.asarray(dts, float)
+    V, A, hb = sample_motion(model, Q, dts)
+    parts = [model.torque_derivatives(q, v, a) for q, v, a in zip(Q, V, A, strict=True)]
+    tau, Tq, Tv, Ta = (np.array([p[k] for p in parts]) for k in range(4))
+    r = cost.torque_derivatives(model, tau, V)
+    # d v_i / d q_{i+o} and d a_i / d q_{i+o} for the offsets o = -1, 0, +1 (rest before and after)
+    inv = np.append(1.0 / h, 0.0)  # 1/h_i, 0 for i = N (v_N = 0)
+    inv_prev = np.concatenate([[0.0], 1.0 / h])  # 1/h_{i-1}, 0 for i = 0
+    dv = {-1: np.zeros(N + 1), 0: -inv, 1: inv}
+    da = {-1: inv_prev / hb, 0: (-inv - inv_prev) / hb, 1: inv / hb}
+    Jt = {o: da[o][:, None, None] * Ta + dv[o][:, None, None] * Tv + (Tq if o == 0 else 0.0) for o in (-1, 0, 1)}
+    g = np.zeros((N + 1, n))
+    Hd, B, B2 = np.zeros((N + 1, n, n)), np.zeros((N, n, n)), np.zeros((max(N - 1, 0), n, n))
+    w = hb[:, None]
+    for o in (-1, 0, 1):
+        go = w * (np.einsum("kti,kt->ki", Jt[o], r.t) + dv[o][:, None] * r.v)
+        _scatter(g, go, o)
+    for o in (-1, 0, 1):
+        for p in (-1, 0, 1):
+            if p < o:
+                continue
+            blk = (np.einsum("kti,ktu,kuj->kij", Jt[p], r.tt, Jt[o])
+                   + dv[o][:, None, None] * np.einsum("kti,ktj->kij", Jt[p], r.tv)
+                   + dv[p][:, None, None] * np.einsum("kti,ktj->kji", Jt[o], r.tv)
+                   + (dv[o] * dv[p])[:, None, None] * r.vv) * hb[:, None, None]  # rows q_{i+p}, cols q_{i+o}
+            _scatter_block(Hd, B, B2, blk, o, p)
+    return float(np.sum(hb * r.value)), g, Hd, B, B2
+
+
+def _scatter(g: np.ndarray, rows: np.ndarray, o: int) -> None:
+    """Add rows[i] to g[i + o] where that sample exists."""
+    N1 = len(g)
+    i = np.arange(N1)
+    keep = (i + o >= 0) & (i + o < N1)
+    np.add.at(g, i[keep] + o, rows[keep])
+
+
+def _scatter_block(Hd: np.ndarray, B: np.ndarray, B2: np.ndarray, blk: np.ndarray, o: int, p: int) -> None:
+    """Add the block (rows q_{i+p}, columns q_{i+o}), p >= o, of every sample i to the banded blocks."""
+    N1 = len(Hd)
+    i = np.arange(N1)
+    keep = (i + o >= 0) & (i + p < N1)
+    col = i[keep] + o
+    target = {0: Hd, 1: B, 2: B2}[p - o]
+    np.add.at(target, col, blk[keep] if p != o else 0.5 * (blk[keep] + blk[keep].transpose(0, 2, 1)))
