@@ -29,6 +29,7 @@ import numpy as np
 
 from .costs import COSTS
 from .exceptions import ConfigError, PmkeError, SettingsError, did_you_mean
+from .motors import motors_from_section
 from .pathfiles import SAMPLES_KEYS, sampled_duration, sampled_path
 from .paths import TimedPath, build_geometry
 from .planners import PLANNERS, SHARED_SETTINGS, TrackerSettings, planner_class
@@ -70,6 +71,7 @@ PATH_FIELDS = {
 MAX_STEPS = 1_000_000  # a run beyond this is a typo, not a plan
 _NEEDS = {"line": ("direction", "length"), "circle": (), "waypoints": ("points",), "samples": ("file",)}
 _DEFAULT_PLANNER = "pmke"
+SECTIONS = ("robot", "path", "planner", "motors")
 
 
 @dataclass
@@ -114,7 +116,7 @@ class Config:
         """The resolved config of a run of planner ``name``: every default filled in, only its settings."""
         name = name or self.planner
         own = {k: v for k, v in self.settings(name).as_dict().items() if k not in SHARED_SETTINGS}
-        return {"robot": self.data["robot"], "path": self.data["path"],
+        return {"robot": self.data["robot"], "path": self.data["path"], "motors": self.data["motors"],
                 "planner": {"name": name, "dt": self.dt, name: own}, "steps": self.data["steps"]}
 
 
@@ -144,9 +146,9 @@ def config_from_dict(raw: Any, base: Path | None = None, source: Path | None = N
     if not isinstance(raw, dict):
         raise ConfigError("the file must hold a mapping with robot, path and planner sections")
     for key in raw:
-        if key not in ("robot", "path", "planner"):
-            hint = did_you_mean(key, ("robot", "path", "planner"))
-            raise ConfigError(f"{key}: unknown section{hint}; a config has robot, path and planner")
+        if key not in SECTIONS:
+            raise ConfigError(f"{key}: unknown section{did_you_mean(key, SECTIONS)}; a config has "
+                              f"{', '.join(SECTIONS)}")
     robot_raw = raw.get("robot")
     if isinstance(robot_raw, dict) and isinstance(robot_raw.get("max_acceleration"), (int, float)) \
             and not isinstance(robot_raw.get("max_acceleration"), bool):  # one number for every joint
@@ -162,6 +164,7 @@ def config_from_dict(raw: Any, base: Path | None = None, source: Path | None = N
         raise ConfigError(f"planner.dt: {dt} s over {psec['duration']} s is more than {MAX_STEPS:,} IK steps")
     n_steps = _whole_steps(psec["duration"], dt)
     robot = _robot(rsec, base)
+    robot.motors = motors_from_section(raw.get("motors"), [j.name for j in robot.joints])
     q_init = _q_init(rsec, robot)
     check_model(robot, q_init)
     path = sampled_path(psec, robot, q_init) if psec["type"] == "samples" else _path(psec, robot, q_init)
@@ -171,7 +174,8 @@ def config_from_dict(raw: Any, base: Path | None = None, source: Path | None = N
     reason = PLANNERS[name].supports(robot)
     if reason:
         raise ConfigError(f"planner.name: {reason}")
-    cfg.data = {"robot": _robot_echo(rsec, robot, q_init), "path": _path_echo(psec), "steps": n_steps}
+    cfg.data = {"robot": _robot_echo(rsec, robot, q_init), "path": _path_echo(psec), "steps": n_steps,
+                "motors": robot.motors.as_dict()}
     return cfg
 
 

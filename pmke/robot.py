@@ -86,6 +86,7 @@ class Robot:
         self.urdf, self.package_dirs, self.locked_joints = urdf, package_dirs, tuple(locked_joints)
         self.mimics: dict[str, str] = {}  # mimic joint -> the joint it follows
         self.torque_weights: np.ndarray | None = None  # W of the torque cost (None: identity)
+        self.motors = None  # pmke.motors.Motors of the electrical cost (None: the assumed motors)
         self._data = model.createData()
         self.frame_id = _frame_id(model, ee_frame)
         self.joints = _joint_infos(model, name)

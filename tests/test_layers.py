@@ -14,7 +14,7 @@ from conftest import ROOT
 # Lowest first. A module may import its own layer and the layers below it.
 LAYERS = [
     ["pmke.exceptions", "pmke.timing", "pmke.spline", "pmke.output", "pmke.schema", "pmke.yamlio"],
-    ["pmke.registry", "pmke.model", "pmke.urdf"],
+    ["pmke.registry", "pmke.model", "pmke.urdf", "pmke.motors"],
     ["pmke.robot", "pmke.paths", "pmke.samples", "pmke.pathfiles", "pmke.costs", "pmke.motion", "pmke.validate"],
     ["pmke.planners"],  # the package and every planner module in it
     ["pmke.metrics", "pmke.reach", "pmke.result"],

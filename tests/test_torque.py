@@ -113,3 +113,69 @@ def test_torque_gauss_newton_blocks_are_twice_jt_w_j():
     for i in range(N1 - 2):
         np.testing.assert_allclose(B2[i], blocks(i + 2, i), atol=1e-6 * scale)
     assert np.allclose(H[:n * 1, 3 * n:], 0)  # nothing couples samples three apart
+
+
+def _motors(robot, **kw):
+    from pmke.motors import motors_from_section
+
+    return motors_from_section(kw, [j.name for j in robot.joints])
+
+
+def test_electrical_energy_is_copper_losses_plus_unrecovered_mechanical_work(upright_arm):
+    upright_arm.motors = _motors(upright_arm, torque_constant=0.05, resistance=[1.0, 2.0, 3.0], gear_ratio=50,
+                                 viscous=0.01, coulomb=0.02, regeneration=False)
+    rng = np.random.default_rng(13)
+    dt, Q = 0.05, np.cumsum(rng.normal(scale=0.03, size=(21, 3)), axis=0)
+    qd = np.vstack([np.diff(Q, axis=0) / dt, np.zeros((1, 3))])
+    qdd = np.diff(np.vstack([np.zeros((1, 3)), qd]), axis=0) / dt
+    r = np.array([1.0, 2.0, 3.0]) / (0.05 * 50) ** 2
+    want = 0.0
+    for q, v, a in zip(Q, qd, qdd, strict=True):
+        u = analytic_torques(q, v, a) + 0.01 * v + 0.02 * np.sign(v)
+        want += dt * np.sum(r * u**2 + np.maximum(u * v, 0))
+    assert sample_integral(COSTS["electrical"], upright_arm, Q, np.full(20, dt)) == pytest.approx(want, rel=1e-7)
+    # the smoothed figure the optimisers see is close to it, and regeneration recovers the braking work
+    smooth = sample_integral(COSTS["electrical"], upright_arm, Q, np.full(20, dt), exact=False)
+    assert smooth == pytest.approx(want, rel=1e-2)
+    upright_arm.motors = _motors(upright_arm, torque_constant=0.05, resistance=[1.0, 2.0, 3.0], gear_ratio=50,
+                                 viscous=0.01, coulomb=0.02)
+    assert sample_integral(COSTS["electrical"], upright_arm, Q, np.full(20, dt)) < want
+
+
+def test_electrical_gradient_without_regeneration_and_with_friction():
+    robot = pmke.load_robot("panda", task="xyz")
+    robot.motors = _motors(robot, viscous=0.5, coulomb=0.3, regeneration=False)
+    Q, dts = _random_motion(robot, n_steps=6, seed=5)
+    cost = COSTS["electrical"]
+    _, g, *_ = sample_terms(cost, robot, Q, dts)
+    e = 1e-7
+    for i, j in [(0, 0), (2, 3), (4, 6), (6, 1)]:
+        d = np.zeros_like(Q)
+        d[i, j] = e
+        up, down = (sample_integral(cost, robot, Q + s * d, dts, False) for s in (1, -1))
+        fd = (up - down) / (2 * e)
+        assert g[i, j] == pytest.approx(fd, rel=1e-4, abs=1e-6)
+
+
+MOTOR_CASES = {
+    "missing_joint": ({"resistance": {"joint1": 1.0, "joint2": 1.0}}, "motors.resistance", "joint3 is missing"),
+    "negative_resistance": ({"resistance": [1.0, -2.0, 1.0]}, "motors.resistance", "joint2 has -2", "> 0"),
+    "wrong_length": ({"gear_ratio": [100, 100]}, "motors.gear_ratio", "2 values for 3 joints"),
+    "unknown_key": ({"resistence": 1.0}, "motors.resistence", "did you mean 'resistance'"),
+    "negative_friction": ({"coulomb": -0.1}, "motors.coulomb", ">= 0"),
+    "regeneration_type": ({"regeneration": "no"}, "motors.regeneration", "true or false"),
+}
+
+
+@pytest.mark.parametrize("case", list(MOTOR_CASES))
+def test_a_malformed_motors_section_is_one_line(case, tmp_path, cli, one_line_error):
+    import yaml
+    from conftest import PAPER
+
+    section, *needles = MOTOR_CASES[case]
+    raw = yaml.safe_load((PAPER / "sim1.yaml").read_text())
+    raw["robot"]["urdf"] = str(URDF)
+    raw["motors"] = section
+    (tmp_path / "run.yaml").write_text(yaml.safe_dump(raw))
+    one_line_error(cli("run", str(tmp_path / "run.yaml"), "--out", str(tmp_path / "out")), *needles)
+    assert not (tmp_path / "out").exists()

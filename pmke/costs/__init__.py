@@ -26,10 +26,10 @@ accepted as ``cost:`` by the optimising planners and reported in every
 """
 
 from .base import COSTS, Cost, RateDerivatives, UnknownCost, VelocityMetricCost, get_cost, register
-from .dynamic import Torque, TorqueCost, sample_integral, sample_rates, sample_terms
+from .dynamic import Electrical, Torque, TorqueCost, sample_integral, sample_rates, sample_terms
 from .stages import StageDerivatives, integral, rates, stage, stage_derivatives, stage_derivatives_rows
 from .velocity import JointSpeed, KineticEnergy
 
-__all__ = ["COSTS", "Cost", "JointSpeed", "KineticEnergy", "RateDerivatives", "StageDerivatives", "Torque",
-           "TorqueCost", "UnknownCost", "VelocityMetricCost", "get_cost", "integral", "rates", "register",
+__all__ = ["COSTS", "Cost", "Electrical", "JointSpeed", "KineticEnergy", "RateDerivatives", "StageDerivatives",
+           "Torque", "TorqueCost", "UnknownCost", "VelocityMetricCost", "get_cost", "integral", "rates", "register",
            "sample_integral", "sample_rates", "sample_terms", "stage", "stage_derivatives", "stage_derivatives_rows"]

@@ -177,3 +177,65 @@ def _scatter_block(Hd: np.ndarray, B: np.ndarray, B2: np.ndarray, blk: np.ndarra
     col = i[keep] + o
     target = {0: Hd, 1: B, 2: B2}[p - o]
     np.add.at(target, col, blk[keep] if p != o else 0.5 * (blk[keep] + blk[keep].transpose(0, 2, 1)))
+
+
+def _motors(model: ArmModel):  # noqa: ANN202 (a pmke.motors.Motors; costs stay below the config layer)
+    m = getattr(model, "motors", None)
+    if m is None:
+        from ..motors import assumed_motors
+
+        m = assumed_motors(model.nv)
+    return m
+
+
+@register
+class Electrical(TorqueCost):
+    """The motors' electrical power (W), integral J: copper losses and mechanical power (:mod:`pmke.motors`).
+
+    ``u = tau + b v + c tanh(v / e)`` (joint torque plus friction), ``P = sum_j r_j u_j^2 + s(u_j v_j)`` with
+    ``r = R / (k n)^2``; ``s(x) = x`` with regeneration, else ``max(x, 0)``, smoothed for the optimisers as
+    ``(x + sqrt(x^2 + d^2)) / 2`` (and the Coulomb sign as tanh); results report the exact figure.
+    """
+
+    name = "electrical"
+    unit = "J"
+    rate_unit = "W"
+
+    def torque_weight(self, model: ArmModel) -> np.ndarray:
+        return 2.0 * _motors(model).copper
+
+    def torque_rate(self, model: ArmModel, tau: np.ndarray, v: np.ndarray, exact: bool = True) -> np.ndarray:
+        m = _motors(model)
+        if not exact:
+            return self._smooth(m, tau, v)[0]
+        u = tau + m.viscous * v + m.coulomb * np.sign(v)
+        x = u * v
+        return np.sum(m.copper * u**2 + (x if m.regeneration else np.maximum(x, 0.0)), axis=1)
+
+    def torque_derivatives(self, model: ArmModel, tau: np.ndarray, v: np.ndarray) -> TorqueRateDerivatives:
+        value, (lt, lv, ltt, ltv, lvv) = self._smooth(_motors(model), tau, v, derivatives=True)
+        diag = lambda d: d[:, :, None] * np.eye(d.shape[1])  # noqa: E731
+        return TorqueRateDerivatives(value, lt, lv, diag(ltt), diag(ltv), diag(lvv))
+
+    @staticmethod
+    def _smooth(m, tau: np.ndarray, v: np.ndarray, derivatives: bool = False):  # noqa: ANN001, ANN205
+        from ..motors import FRICTION_SPEED, POWER_SMOOTHING
+
+        r, th = m.copper, np.tanh(v / FRICTION_SPEED)
+        f = m.viscous * v + m.coulomb * th
+        f1 = m.viscous + m.coulomb * (1 - th**2) / FRICTION_SPEED
+        f2 = -2 * m.coulomb * th * (1 - th**2) / FRICTION_SPEED**2
+        u = tau + f
+        x = u * v
+        if m.regeneration:
+            s, s1, s2 = x, np.ones_like(x), np.zeros_like(x)
+        else:
+            sq = np.sqrt(x**2 + POWER_SMOOTHING**2)
+            s, s1, s2 = 0.5 * (x + sq), 0.5 * (1 + x / sq), 0.5 * POWER_SMOOTHING**2 / sq**3
+        value = np.sum(r * u**2 + s, axis=1)
+        if not derivatives:
+            return value, None
+        A, xv = 2 * r * u + s1 * v, f1 * v + u
+        dA = 2 * r * f1 + s2 * xv * v + s1
+        lvv = dA * f1 + A * f2 + s2 * xv * u + s1 * f1
+        return value, (A, A * f1 + s1 * u, 2 * r + s2 * v**2, dA, lvv)
