@@ -15,6 +15,7 @@ import sys
 import threading
 from pathlib import Path
 
+from .costs import COSTS
 from .exceptions import PmkeError
 from .output import check_destination
 
@@ -53,7 +54,8 @@ def _cmd_compare(args: argparse.Namespace) -> None:
     configs = args.configs or default_configs()
     planners = planner_names(args.planners)
     check_destination(args.out)
-    table = run_compare(configs, planners, args.out, progress=_progress, artifacts=write_compare_artifacts)
+    table = run_compare(configs, planners, args.out, progress=_progress, artifacts=write_compare_artifacts,
+                        cost=args.cost)
     print(format_table(table))
     for problem in table.get("artifact_problems", []):
         print(f"pmke: warning: {problem}", file=sys.stderr)
@@ -136,6 +138,8 @@ def build_parser() -> argparse.ArgumentParser:
     c.add_argument("configs", nargs="*", help="YAML configs (default: the paper's four)")
     c.add_argument("--planners", default="lsv,pmke", help="comma-separated planner names (default: lsv,pmke)")
     c.add_argument("--out", default="runs/compare", help="output folder (default: runs/compare)")
+    c.add_argument("--cost", default="kinetic_energy", choices=list(COSTS),
+                   help="the cost integral tabulated (default: kinetic_energy; every result reports them all)")
     c.set_defaults(func=_cmd_compare)
 
     b = sub.add_parser("bench", help="time PMKE per window and per run, and GLOBAL, against LSV (not a test)")

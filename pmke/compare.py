@@ -13,6 +13,7 @@ from pathlib import Path
 
 from .api import as_config, plan
 from .config import Config
+from .costs import get_cost
 from .exceptions import ConfigError, PmkeError
 from .output import staged
 from .planners import Progress, planner_class
@@ -40,6 +41,7 @@ def run_compare(
     out: str | Path | None = None,
     progress: Progress | None = None,
     artifacts: Artifacts | None = None,
+    cost: str = "kinetic_energy",
 ) -> dict:
     """Run every planner on every config (``pmke compare``); return (and optionally write) the table.
 
@@ -50,6 +52,7 @@ def run_compare(
     of it at once. ``progress`` is called with a line per run (default: silent).
     """
     planners = planner_names(planners) if planners else ["lsv", "pmke"]
+    unit = get_cost(cost).unit  # the cost tabulated (every result reports every cost)
     for name in planners:
         planner_class(name)
     if isinstance(configs, (str, Path, Config, dict)):
@@ -77,8 +80,9 @@ def run_compare(
             if progress:
                 progress(f"[{done}/{total}] {cfg_name}: {name} done in {per[name].wall_time:.2f} s")
         results[cfg_name] = per
-        rows.append(_row(cfg_name, per))
-    table = {"planners": planners, "reference": REFERENCE if REFERENCE in planners else planners[0], "rows": rows}
+        rows.append(_row(cfg_name, per, cost))
+    table = {"planners": planners, "reference": REFERENCE if REFERENCE in planners else planners[0], "rows": rows,
+             "cost": cost, "unit": unit}
     if out is not None:
         write_compare(out, table, results, artifacts)
     return table
@@ -104,20 +108,22 @@ def _unique_names(configs: list) -> list[str]:
     return [n if names.count(n) == 1 else f"{n}-{i + 1}" for i, n in enumerate(names)]
 
 
-def _row(name: str, per: dict[str, Result | str]) -> dict:
-    """One config's row. Only valid results (status ok) get a difference to the reference: an invalid
-    motion is shown with its status, never ranked."""
+def _row(name: str, per: dict[str, Result | str], cost: str = "kinetic_energy") -> dict:
+    """One config's row, of the integral of ``cost``. Only valid results (status ok) get a difference to the
+    reference: an invalid motion is shown with its status, never ranked."""
     ran = [p for p, r in per.items() if isinstance(r, Result) and r.ok]
     ref = REFERENCE if REFERENCE in ran else (ran[0] if ran else None)
-    e_ref = per[ref].metrics["kinetic_energy_integral"] if ref else None
+    e_ref = per[ref].metrics["costs"][cost] if ref else None
     row = {"config": name, "reference": ref, "planners": {}}
     for pname, r in per.items():
         if not isinstance(r, Result):
             row["planners"][pname] = {"skipped": r}
             continue
-        e = r.metrics["kinetic_energy_integral"]
+        e = r.metrics["costs"][cost]
         row["planners"][pname] = {
-            "kinetic_energy_integral": e,
+            "kinetic_energy_integral": r.metrics["kinetic_energy_integral"],
+            "cost_integral": e,
+            "costs": r.metrics["costs"],
             "status": r.status,
             "status_reason": r.status_reason,
             "relative_to_reference_percent": 100.0 * (e - e_ref) / e_ref if e_ref and r.ok else None,
@@ -133,17 +139,19 @@ def _row(name: str, per: dict[str, Result | str]) -> dict:
 def _cell(d: dict, is_reference: bool) -> str:
     if "skipped" in d:
         return "n/a"
+    e = d.get("cost_integral", d["kinetic_energy_integral"])
     if d["status"] != "ok":
-        return f"{d['kinetic_energy_integral']:.3e} [{d['status']}]"
+        return f"{e:.3e} [{d['status']}]"
     rel = d["relative_to_reference_percent"]
-    return f"{d['kinetic_energy_integral']:.3e}" + ("" if is_reference or rel is None else f" ({rel:+.1f} %)")
+    return f"{e:.3e}" + ("" if is_reference or rel is None else f" ({rel:+.1f} %)")
 
 
 def format_table(table: dict, markdown: bool = False) -> str:
     """The Table 5 layout as aligned text (or Markdown)."""
     planners, ref = table["planners"], table["reference"]
     order = [ref] + [p for p in planners if p != ref]
-    head = (["config"] + [f"{p.upper()} [J s]" for p in order]
+    unit = table.get("unit", "J s")
+    head = (["config"] + [f"{p.upper()} [{unit}]" for p in order]
             + ["worst tracking [m]", f"time [s] ({' / '.join(order)})", "not valid"])
     body = []
     for row in table["rows"]:
@@ -169,7 +177,8 @@ def format_table(table: dict, markdown: bool = False) -> str:
 def write_compare(out: str | Path, table: dict, results: dict[str, dict[str, Result | str]],
                   artifacts: Artifacts | None = None) -> None:
     """compare.json, compare.md, every run's result folder and the ``artifacts`` under ``out``, at once."""
-    md = "# Kinetic-energy integral per planner (paper Table 5 layout)\n\n" + format_table(table, markdown=True)
+    what = table.get("cost", "kinetic_energy").replace("_", " ")
+    md = f"# Integral of {what} per planner (paper Table 5 layout)\n\n" + format_table(table, markdown=True)
     ran = {c: {p: r for p, r in per.items() if isinstance(r, Result)} for c, per in results.items()}
     with staged(out) as tmp:  # the whole comparison lands at once, or nothing does
         for cfg_name, per in ran.items():

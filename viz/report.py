@@ -85,7 +85,8 @@ def _index(table: dict, sections: list[str]) -> str:
     return (
         "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>pmke compare</title>"
         f"<style>{_CSS}</style></head><body>\n<h1>pmke compare</h1>\n"
-        "<p>Kinetic-energy integral per planner (paper Table 5 layout): "
+        f"<p>Integral of {html.escape(table.get('cost', 'kinetic_energy').replace('_', ' '))} per planner "
+        "(paper Table 5 layout): "
         '<a href="compare.md">compare.md</a>, <a href="compare.json">compare.json</a></p>\n'
         + markdown_table_html(format_table(table, markdown=True))
         + "\n" + "\n".join(sections) + "\n</body></html>\n"
