@@ -15,4 +15,5 @@ path:
 planner:
   name: global
   dt: 0.01
+  pmke: {cost: torque}                # the window minimises it too
   global: {cost: torque}

@@ -19,4 +19,5 @@ motors:
 planner:
   name: global
   dt: 0.01
+  pmke: {cost: electrical}                # the window minimises it too
   global: {cost: electrical}

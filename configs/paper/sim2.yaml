@@ -5,6 +5,7 @@ robot:
   ee_frame: ee
   task: xy
   q_init: [0.0, 0.327, -0.754]
+  gravity: [0.0, 0.0, 0.0]   # a space arm (it would not load its joints anyway: they turn about z)
 path:
   type: circle
   radius: 0.05

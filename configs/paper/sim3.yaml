@@ -4,6 +4,7 @@ robot:
   ee_frame: ee
   task: xy
   q_init: [0.0, 0.327, -0.754]
+  gravity: [0.0, 0.0, 0.0]   # a space arm (it would not load its joints anyway: they turn about z)
 path:
   type: line
   direction: [-0.92388, 0.38268]

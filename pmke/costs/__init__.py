@@ -1,27 +1,26 @@
-"""Stage costs: what the planners minimise and what every result reports.
+"""Costs: what the planners minimise and what every result reports.
 
-A cost is a *rate* ``L(q, v)`` (per second) integrated along a motion. Each cost
-gives its value, its gradient and its Hessian blocks in ``q`` and ``v``;
-:func:`stage` and :func:`stage_derivatives` turn it into the term of one step of
-length ``h`` between consecutive samples ``q0``, ``q1``,
+Two kinds, one module each:
 
-    S(q0, q1) = h L(p, v),   v = difference(q0, q1) / h,   p = integrate(q0, a difference(q0, q1)),
+- costs of the velocities (:mod:`.velocity`): a *rate* ``L(q, v)`` (per second)
+  with its gradient and Hessian blocks; :func:`stage` and :func:`stage_derivatives`
+  (:mod:`.stages`) turn it into the term of one step of length ``h`` between
+  consecutive samples, ``S(q0, q1) = h L(p, v)``, ``v = difference(q0, q1) / h``,
+  ``p`` at ``a`` = 0 along the step (left rule: the metrics and the whole-path
+  solver) or 1/2 (midpoint: PMKE's window). Two samples per term (``coupling = 2``):
+  ``kinetic_energy`` (``1/2 v^T M(q) v``, J; integral J s) and ``joint_speed``
+  (``1/2 |v|^2``, rad^2/s^2; integral rad^2/s, what LSV minimises at each instant);
+- costs of the torques (:mod:`.dynamic`): a rate ``l(tau, v)`` of the inverse-dynamics
+  torques, summed over the samples of a motion with its own accelerations (three
+  samples per term, ``coupling = 3``): ``torque`` (``tau^T W tau``) and
+  ``electrical`` (the motors' power, :mod:`pmke.motors`, J).
 
-with the evaluation point ``a`` = 0 (left rule: the metrics and the whole-path
-solver) or 1/2 (midpoint: PMKE's window). A cost whose rate also depends on the
-acceleration couples three samples (``coupling = 3``); the two here couple two.
-
-Costs now:
-
-- ``kinetic_energy``: ``1/2 v^T M(q) v`` (J), integral in J s;
-- ``joint_speed``: ``1/2 |v|^2`` (rad^2/s^2), integral in rad^2/s: what LSV
-  minimises at each instant.
-
-Adding a cost: write one class here (subclass :class:`Cost`, or
-:class:`VelocityMetricCost` when the rate is ``1/2 v^T W(q) v``), decorate it
-with ``@register``, and test its derivatives against finite differences
-(``tests/test_costs.py`` runs that check on every registered cost). It is then
-accepted as ``cost:`` by the optimising planners and reported in every
+:func:`integral` gives either kind's integral along samples. Adding a cost: one class
+in the module of its kind (subclass :class:`VelocityMetricCost` when the rate is
+``1/2 v^T W(q) v``, :class:`TorqueCost` for a rate of the torques), decorated with
+``@register``; ``tests/test_costs.py`` and ``tests/test_torque.py`` check the
+derivatives of every registered cost of each kind against finite differences. It is
+then accepted as ``cost:`` by the optimising planners and reported in every
 ``result.json`` under ``costs``.
 """
 

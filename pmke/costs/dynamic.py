@@ -99,41 +99,60 @@ class Torque(TorqueCost):
                                      np.broadcast_to(np.diag(2.0 * w), (K, n, n)), zero, zero)
 
 
-def sample_motion(model: ArmModel, Q: np.ndarray, dts: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Speeds V (N+1, n), accelerations A (N+1, n) and step weights hb (N+1,) of samples Q on steps dts."""
+def sample_motion(model: ArmModel, Q: np.ndarray, dts: np.ndarray, v_before: np.ndarray | None = None,
+                  last: bool = True) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Speeds V (N+1, n), accelerations A (N+1, n) and weights hb (N+1,) of samples Q on steps dts
+    (``hb_i``, the mean step around sample i, is also what ``a_i`` divides by).
+
+    ``v_before``: the speed before ``q_0`` (default rest); ``last`` False leaves the last sample
+    out of the integral (weight 0: a window of a motion that goes on, PMKE's).
+    """
     h = np.asarray(dts, float)
     d = model.difference(Q[:-1], Q[1:]) / h[:, None]
     z = np.zeros((1, Q.shape[1]))
     V = np.vstack([d, z])
+    hb = _mean_steps(h)
+    before = z if v_before is None else np.asarray(v_before, float)[None]
+    A = (V - np.vstack([before, d])) / hb[:, None]
+    return V, A, hb if last else np.append(hb[:-1], 0.0)
+
+
+def _mean_steps(h: np.ndarray) -> np.ndarray:
+    """hb_i, the mean of the steps around each sample (the first and last steps repeated at the ends)."""
     H = np.concatenate([h[:1], h, h[-1:]])
-    hb = 0.5 * (H[1:] + H[:-1])
-    A = (V - np.vstack([z, d])) / hb[:, None]
-    return V, A, hb
+    return 0.5 * (H[1:] + H[:-1])
 
 
-def sample_integral(cost: TorqueCost, model: ArmModel, Q: np.ndarray, dts: np.ndarray, exact: bool = True) -> float:
-    """``sum_i hb_i l(tau_i, v_i)`` over the samples (see the module docstring), in ``cost.unit``."""
-    return float(np.sum(sample_rates(cost, model, Q, dts, exact)[1]))
+def sample_integral(cost: TorqueCost, model: ArmModel, Q: np.ndarray, dts: np.ndarray, exact: bool = True,
+                    **ends) -> float:
+    """``sum_i hb_i l(tau_i, v_i)`` over the samples (see the module docstring), in ``cost.unit``.
+
+    ``ends``: ``v_before`` and ``last`` of :func:`sample_motion`.
+    """
+    return float(np.sum(sample_rates(cost, model, Q, dts, exact, **ends)[1]))
 
 
 def sample_rates(cost: TorqueCost, model: ArmModel, Q: np.ndarray, dts: np.ndarray,
-                 exact: bool = True) -> tuple[np.ndarray, np.ndarray]:
+                 exact: bool = True, **ends) -> tuple[np.ndarray, np.ndarray]:
     """The rate ``l_i`` at every sample (N+1,) and its weighted terms ``hb_i l_i``."""
-    V, A, hb = sample_motion(model, Q, dts)
+    V, A, hb = sample_motion(model, Q, dts, **ends)
     tau = np.array([model.torques(q, v, a) for q, v, a in zip(Q, V, A, strict=True)])
     rate = cost.torque_rate(model, tau, V, exact)
     return rate, hb * rate
 
 
-def sample_terms(cost: TorqueCost, model: ArmModel, Q: np.ndarray, dts: np.ndarray):
+def sample_terms(cost: TorqueCost, model: ArmModel, Q: np.ndarray, dts: np.ndarray, hessian: bool = True, **ends):
     """Value, gradient g (N+1, n) and Gauss-Newton Hessian blocks of the smoothed integral.
 
     Blocks as :meth:`pmke.planners.trajopt.PathProblem._energy_terms` wants them: diagonal
     Hd (N+1, n, n), ``B_k = d2/dq_{k+1}dq_k`` (N, n, n), ``B2_k = d2/dq_{k+2}dq_k`` (N-1, n, n).
+    ``ends``: ``v_before`` and ``last`` of :func:`sample_motion` (neither changes the derivative maps).
+    ``hessian`` False: the blocks are None (a gradient for SLSQP).
     """
     N, n = len(Q) - 1, Q.shape[1]
     h = np.asarray(dts, float)
-    V, A, hb = sample_motion(model, Q, dts)
+    V, A, w_i = sample_motion(model, Q, dts, **ends)
+    hb = _mean_steps(h)
     parts = [model.torque_derivatives(q, v, a) for q, v, a in zip(Q, V, A, strict=True)]
     tau, Tq, Tv, Ta = (np.array([p[k] for p in parts]) for k in range(4))
     r = cost.torque_derivatives(model, tau, V)
@@ -145,10 +164,12 @@ def sample_terms(cost: TorqueCost, model: ArmModel, Q: np.ndarray, dts: np.ndarr
     Jt = {o: da[o][:, None, None] * Ta + dv[o][:, None, None] * Tv + (Tq if o == 0 else 0.0) for o in (-1, 0, 1)}
     g = np.zeros((N + 1, n))
     Hd, B, B2 = np.zeros((N + 1, n, n)), np.zeros((N, n, n)), np.zeros((max(N - 1, 0), n, n))
-    w = hb[:, None]
+    w = w_i[:, None]
     for o in (-1, 0, 1):
         go = w * (np.einsum("kti,kt->ki", Jt[o], r.t) + dv[o][:, None] * r.v)
         _scatter(g, go, o)
+    if not hessian:
+        return float(np.sum(w_i * r.value)), g, None, None, None
     for o in (-1, 0, 1):
         for p in (-1, 0, 1):
             if p < o:
@@ -156,9 +177,9 @@ def sample_terms(cost: TorqueCost, model: ArmModel, Q: np.ndarray, dts: np.ndarr
             blk = (np.einsum("kti,ktu,kuj->kij", Jt[p], r.tt, Jt[o])
                    + dv[o][:, None, None] * np.einsum("kti,ktj->kij", Jt[p], r.tv)
                    + dv[p][:, None, None] * np.einsum("kti,ktj->kji", Jt[o], r.tv)
-                   + (dv[o] * dv[p])[:, None, None] * r.vv) * hb[:, None, None]  # rows q_{i+p}, cols q_{i+o}
+                   + (dv[o] * dv[p])[:, None, None] * r.vv) * w_i[:, None, None]  # rows q_{i+p}, cols q_{i+o}
             _scatter_block(Hd, B, B2, blk, o, p)
-    return float(np.sum(hb * r.value)), g, Hd, B, B2
+    return float(np.sum(w_i * r.value)), g, Hd, B, B2
 
 
 def _scatter(g: np.ndarray, rows: np.ndarray, o: int) -> None:

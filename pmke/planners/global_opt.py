@@ -104,10 +104,8 @@ class _Run:
     def _pmke_settings(self) -> PMKESettings:
         """PMKE at its defaults, with GLOBAL's IK step and cost: the PMKE start."""
         cfg = self.cfg
-        # the window minimises velocity costs only: for a cost of the torques the start is the kinetic-energy one
-        cost = cfg.cost if get_cost(cfg.cost).coupling == 2 else "kinetic_energy"
         return PMKESettings(dt=cfg.dt, singular_threshold=cfg.singular_threshold, corrections=cfg.corrections,
-                            cost=cost)
+                            cost=cfg.cost)
 
     def _drift(self, target: np.ndarray) -> Callable:
         """Null-space drift toward ``target`` with time constant T/3: a differently shaped start."""

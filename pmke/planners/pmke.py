@@ -33,7 +33,7 @@ import time
 import numpy as np
 from scipy.optimize import Bounds, minimize
 
-from ..costs import get_cost
+from ..costs import VelocityMetricCost, get_cost
 from ..model import ArmModel, project
 from ..motion import Motion
 from ..paths import TimedPath
@@ -56,7 +56,10 @@ class PMKE(Planner):
 
     def tracker(self, model: ArmModel) -> Tracker:
         s = self.settings
-        return super().tracker(model, get_cost(s.cost) if s.steering == "metric" else None)
+        cost = get_cost(s.cost)
+        # costs of the torques have no metric of their own: they steer in the inertia metric
+        metric = cost if isinstance(cost, VelocityMetricCost) else get_cost("kinetic_energy")
+        return super().tracker(model, metric if s.steering == "metric" else None)
 
     def _plan(self, model: ArmModel, path: TimedPath, q_init: np.ndarray) -> Motion:
         state = _Predictor(self.settings, model, path)
@@ -117,7 +120,7 @@ class _Predictor:
         a0 = (qd_hist[-1] - qd_hist[-2]) / cfg.dt if len(qd_hist) > 1 else np.zeros(robot.nv)
         times = self._window_times(t0)
         targets = self.path.sample(times[1:])[0]
-        problem = WindowProblem(robot, q, targets, np.diff(times), cfg.cost)
+        problem = WindowProblem(robot, q, targets, np.diff(times), cfg.cost, v0)
         res = self._solve(problem, self._warm_start(q, times[1:], targets))
         feasible = np.all(np.isfinite(res.x)) and np.max(np.abs(problem.constraints(res.x))) < 1e-6
         if res.success and feasible:

@@ -37,15 +37,6 @@ def _known_cost(v: str) -> str | None:
     return None if v in COSTS else f"'{v}' is not one of {', '.join(COSTS)}"
 
 
-def _window_cost(v: str) -> str | None:
-    known = _known_cost(v)
-    if known or COSTS[v].coupling == 2:
-        return known
-    velocity = [k for k, c in COSTS.items() if c.coupling == 2]
-    return (f"'{v}' depends on accelerations, which PMKE's window does not model yet; pmke takes "
-            f"{', '.join(velocity)} (global minimises '{v}')")
-
-
 def _metric_cost(v: str) -> str | None:
     known = _known_cost(v)
     if known or isinstance(COSTS[v], VelocityMetricCost):
@@ -138,7 +129,7 @@ class PMKESettings(TrackerSettings):
     A setting given explicitly wins over its method's default.
     """
 
-    cost: str = setting("kinetic_energy", "", "the cost the window minimises (a cost of the velocities)", _window_cost)
+    cost: str = _COST
     method: str = setting("improved", "", "improved (the default) or paper (the paper's Table 1 and 2 exactly)",
                           _one_of(*PMKE_METHODS))
     prediction_step: float | None = setting(None, "s", "dT, spacing of the predicted samples (by method: 1)",

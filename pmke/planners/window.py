@@ -8,7 +8,9 @@ the velocity constant between samples, by the midpoint rule
     E = sum_k 1/2 dq_k^T M(qm_k) dq_k / dT,   dq_k = difference(q_{k-1}, q_k),
 
 with M at the midpoint qm_k (second-order accurate; the paper writes M_i(q_i)),
-J s. Constraints: the end effector on the reference at every sample,
+J s. A cost of the torques (:mod:`pmke.costs.dynamic`) is summed over the samples
+instead, the arm's speed at t0 before the first and the last sample left out (the
+motion goes on past the window). Constraints: the end effector on the reference at every sample,
 ``x_ref(t0 + k dT) - x(q_k) = 0``. Derivatives are analytic: the cost's own
 (dM/dq through Pinocchio's RNEA derivatives), constraint Jacobians from the task
 Jacobian (with ``Jlog3`` for orientation rows).
@@ -19,7 +21,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ..costs import Cost, get_cost, stage_derivatives
+from ..costs import Cost, TorqueCost, get_cost, sample_terms, stage_derivatives
 from ..model import ArmModel
 
 MIDPOINT = 0.5
@@ -38,8 +40,10 @@ class WindowProblem:
     """
 
     def __init__(self, robot: ArmModel, q0: np.ndarray, targets: np.ndarray, prediction_step: float | np.ndarray,
-                 cost: Cost | str = "kinetic_energy") -> None:
+                 cost: Cost | str = "kinetic_energy", v0: np.ndarray | None = None) -> None:
         self.robot, self.cost = robot, get_cost(cost)
+        # a cost of the torques needs the arm's speed at t0 (rad/s); the window's last sample has no term
+        self.ends = {"v_before": np.zeros(robot.nv) if v0 is None else np.asarray(v0, float), "last": False}
         self.q0, self.targets = np.asarray(q0, float), np.atleast_2d(targets)
         self.h, self.n = len(self.targets), robot.nv
         self.spans = np.broadcast_to(np.asarray(prediction_step, float), (self.h,)).copy()
@@ -59,6 +63,9 @@ class WindowProblem:
     def objective(self, z: np.ndarray) -> tuple[float, np.ndarray]:
         """Scaled window cost and its gradient with respect to z."""
         Q = self.configurations(z)
+        if isinstance(self.cost, TorqueCost):
+            total, grad, *_ = sample_terms(self.cost, self.robot, Q, self.spans, hessian=False, **self.ends)
+            return total * self.scale, grad[1:].ravel() * self.scale
         grad = np.zeros_like(Q)
         total = 0.0
         for k in range(1, self.h + 1):

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..costs import stage_derivatives
+from ..costs import TorqueCost, sample_terms, stage_derivatives
 from .window import MIDPOINT, WindowProblem
 
 
@@ -56,7 +56,11 @@ class _Point:
         self.g = np.zeros((h + 1, n))
         self.Hd = np.zeros((h + 1, n, n))
         self.Hl = np.zeros((h, n, n))  # Hl[k] = d2E / dq_{k+1} dq_k
+        self.H2 = np.zeros((max(h - 1, 0), n, n))  # H2[k] = d2E / dq_{k+2} dq_k (costs of the torques)
         self.E = 0.0
+        if isinstance(p.cost, TorqueCost):  # three samples per term; Gauss-Newton blocks
+            self.E, self.g, self.Hd, self.Hl, self.H2 = sample_terms(p.cost, p.robot, Q, p.spans, **p.ends)
+            return
         for k in range(h):
             d = stage_derivatives(p.cost, p.robot, Q[k], Q[k + 1], p.spans[k], MIDPOINT, hessian=True)
             self.E += d.value
@@ -94,6 +98,9 @@ def _assemble(problem: WindowProblem, pt: _Point):
         if k:
             H[rows, (k - 1) * n:k * n] = pt.Hl[k]
             H[(k - 1) * n:k * n, rows] = pt.Hl[k].T
+        if k > 1:
+            H[rows, (k - 2) * n:(k - 1) * n] = pt.H2[k - 1]
+            H[(k - 2) * n:(k - 1) * n, rows] = pt.H2[k - 1].T
     return R, Zf, H, C, svds
 
 

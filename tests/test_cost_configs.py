@@ -1,0 +1,54 @@
+"""configs/costs: every planner under the cost each config names; GLOBAL at or below them all."""
+
+from __future__ import annotations
+
+from functools import cache
+
+import pytest
+from conftest import ROOT
+
+import pmke
+
+COSTS_DIR = ROOT / "configs" / "costs"
+CONFIGS = sorted(p.stem for p in COSTS_DIR.glob("*.yaml"))
+PLANNERS = ("lsv", "wpinv", "pmke", "global")
+
+
+@cache
+def _results(name: str) -> tuple[str, dict[str, pmke.Result]]:
+    cfg = pmke.load_config(COSTS_DIR / f"{name}.yaml")
+    return cfg.settings("global").cost, {p: pmke.plan(cfg, p) for p in PLANNERS}
+
+
+def test_there_are_torque_and_electrical_configs_with_and_without_gravity():
+    chosen = {pmke.load_config(COSTS_DIR / f"{n}.yaml").settings("global").cost for n in CONFIGS}
+    assert chosen == {"torque", "electrical"}
+    gravity = [abs(pmke.load_config(COSTS_DIR / f"{n}.yaml").robot.gravity[2]) for n in CONFIGS]
+    assert 0.0 in gravity and 9.81 in gravity
+
+
+@pytest.mark.parametrize("name", CONFIGS)
+def test_global_is_at_or_below_every_planner_in_the_chosen_cost(name):
+    cost, results = _results(name)
+    assert results["global"].ok, results["global"].status_reason
+    best = results["global"].metrics["costs"][cost]
+    for planner, r in results.items():
+        if r.ok:
+            assert best <= r.metrics["costs"][cost] * (1 + 1e-6), (planner, r.metrics["costs"][cost], best)
+        # the kinetic-energy figure is the one a kinetic-energy run reports: one integral, two names
+        assert r.metrics["costs"]["kinetic_energy"] == r.metrics["kinetic_energy_integral"]
+
+
+# PMKE's window models the torques from samples dT = 1 s apart: on sim 1 (no gravity, small
+# accelerations) that model is too coarse to beat LSV; on the Panda its steering toward
+# low-gravity postures outruns the IK step's acceleration limits (docs/costs.md).
+PMKE_MISSES = {"sim1_torque": "the window's 1 s samples see the accelerations too coarsely",
+               "panda_line_torque": "the steering outruns the acceleration limits: tracking fails"}
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.xfail(reason=PMKE_MISSES[n], strict=True))
+                                  if n in PMKE_MISSES else n for n in CONFIGS])
+def test_pmke_spends_less_than_lsv_in_the_chosen_cost(name):
+    cost, results = _results(name)
+    assert results["pmke"].ok, results["pmke"].status_reason
+    assert results["pmke"].metrics["costs"][cost] < results["lsv"].metrics["costs"][cost]
