@@ -5,7 +5,9 @@
 - ``spectral_radius``: spectral radius of the inertia matrix M over time (Fig. 8);
 - ``sigma_min``: smallest singular value of the task Jacobian over time;
 - ``strobe``: for planar (``xy``) results, the arm's link polyline at evenly spaced
-  times, one panel per result (the stroboscopic views of Figs. 4-7).
+  times, one panel per result (the stroboscopic views of Figs. 4-7);
+- ``cost_integral``, ``torques``, ``power``: the cost the planners minimised, when it is
+  not kinetic energy (:mod:`viz.costplots`).
 
 Each result has its own colour and line style (:mod:`viz.style`); joints have the
 paper's colours (blue, red, yellow, ...). Singular times are marked by a thin band.
@@ -19,6 +21,7 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from .costplots import cost_figures
 from .files import staged
 from .runs import Run, evenly_spaced
 from .scene import ee_positions, reference_points, skeleton
@@ -189,6 +192,7 @@ def make_figures(runs: list[Run], strobes: int = DEFAULT_STROBES) -> dict[str, F
     figs["joints"] = joints_figure(runs)
     figs["spectral_radius"] = spectral_figure(runs)
     figs["sigma_min"] = sigma_figure(runs)
+    figs.update(cost_figures(runs))  # the cost minimised, torques and power, when it is not kinetic energy
     return figs
 
 
