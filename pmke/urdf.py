@@ -60,12 +60,29 @@ def read_urdf(path: Path) -> UrdfFacts:
     joints = [j for j in urdf.robot.joints if j.type in _MOVABLE]
     if not joints:
         raise RobotError(f"{path}: the URDF has no movable joint")
+    moving = _moved_links(urdf.robot.joints)
     for link in urdf.robot.links:
-        _check_inertial(path, link)
+        if link.name in moving:  # the base and what is fixed to it never move: their inertia plays no part
+            _check_inertial(path, link)
     for joint in joints:
         _check_limits(path, joint)
     mimics = {j.name: j.mimic.joint for j in joints if j.mimic is not None}
     return UrdfFacts(urdf.robot.name or path.stem, mimics)
+
+
+def _moved_links(joints: list) -> set[str]:
+    """The links some movable joint moves: the child of each movable joint and everything below it."""
+    children: dict[str, list[str]] = {}
+    for j in joints:
+        children.setdefault(j.parent, []).append(j.child)
+    todo = [j.child for j in joints if j.type in _MOVABLE]
+    moved: set[str] = set()
+    while todo:
+        link = todo.pop()
+        if link not in moved:
+            moved.add(link)
+            todo += children.get(link, [])
+    return moved
 
 
 def _check_inertial(path: Path, link) -> None:

@@ -99,7 +99,20 @@ MODEL_CASES = {
     "inertia not positive definite": (ARM.replace('ixx="0.00009055"', 'ixx="-0.001"', 1),
                                       ["link1", "not positive definite"]),
     "triangle inequality": (ARM.replace('ixx="0.00009055"', 'ixx="0.01"', 1), ["link1", "triangle inequality"]),
+    "moving link with inertia and no mass": (ARM.replace('<mass value="0.615"/>', '<mass value="0"/>', 1),
+                                             ["link1", "has an inertia but mass 0 kg"]),
 }
+
+
+def test_a_base_that_never_moves_is_not_checked(tmp_path):
+    """pybullet's KUKA iiwa gives its fixed base link an inertia and mass 0: it plays no part in the dynamics."""
+    base = ('<link name="base">\n    <inertial><mass value="0"/>'
+            '<inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial>')
+    text = ARM.replace('<link name="base">', base, 1)
+    assert text != ARM
+    robot = pmke.load_robot(_write(tmp_path, text), ee_frame="ee", task="xy")
+    np.testing.assert_allclose(robot.mass_matrix(np.zeros(3)),
+                               pmke.load_robot(str(URDF), ee_frame="ee", task="xy").mass_matrix(np.zeros(3)))
 
 
 @pytest.mark.parametrize("case", list(MODEL_CASES))
