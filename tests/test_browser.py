@@ -1,34 +1,44 @@
-"""The replay page in a real browser: headless Chromium, software WebGL, no network.
+"""Replay pages in a real browser: headless Chromium, software WebGL, no network.
 
-The page of a paper run (sim1, PMKE and LSV side by side) is screenshotted twice,
-with the moving arms shown and hidden, through a proxy to a dead port (so anything
-fetched from outside would fail). The arms must account for a clear difference in
-the screenshots, inside the region where the camera sees them.
+Each page is screenshotted with the moving arms shown and hidden, through a proxy to a
+dead port (so anything fetched from outside would fail). The arms must account for a
+clear difference in the screenshots, inside the region where the camera sees them. The
+pages: a paper run (sim1, PMKE and LSV side by side), also played (its arms must move);
+and three-planner pages of arms with heavy meshes, which must stay within their size
+budget, draw in under 30 s and hold every run's and ghost's meshes (a probe script added
+to the page lists what the browser built).
 """
 
 from __future__ import annotations
 
+import html
+import json
+import re
 import shutil
 import subprocess
 import tempfile
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 from matplotlib.image import imread
+from test_viz import BUDGETS, PLANNERS, three_planner_folders
 
 from viz.replay import FOV, build_replay
 from viz.runs import load_runs
-from viz.scene import skeleton
+from viz.scene import arm_geometry, skeleton
+from viz.style import DEFAULT_GHOSTS
 
 CHROMIUM = shutil.which("chromium") or ("/usr/bin/chromium" if Path("/usr/bin/chromium").is_file() else None)
 WIDTH, HEIGHT = 900, 600
+DRAW_TIME = 30.0  # s: the longest a three-planner page may take to open and draw
 
 pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed (apt-get install chromium)")
 
 
-def screenshot(page: Path, png: Path) -> np.ndarray:
-    """Render ``page`` offline in headless Chromium and read the PNG back (H x W x RGB, 0..1)."""
+def chromium(page: Path, png: Path) -> tuple[np.ndarray, str]:
+    """Render ``page`` offline in headless Chromium: the screenshot (H x W x RGB, 0..1) and the final DOM."""
     with tempfile.TemporaryDirectory() as profile:
         cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-background-networking",
                "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-gpu",
@@ -36,10 +46,50 @@ def screenshot(page: Path, png: Path) -> np.ndarray:
                "--proxy-server=127.0.0.1:9",  # a dead port: any network fetch fails
                f"--user-data-dir={profile}", "--hide-scrollbars", f"--window-size={WIDTH},{HEIGHT}",
                "--virtual-time-budget=3000",  # let the embedded commands decode and the scene draw
-               f"--screenshot={png}", page.as_uri()]
+               f"--screenshot={png}", "--dump-dom", page.as_uri()]
         proc = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
     assert png.is_file(), proc.stderr[-2000:]
-    return imread(png)[..., :3]
+    return imread(png)[..., :3], proc.stdout
+
+
+def screenshot(page: Path, png: Path) -> np.ndarray:
+    """:func:`chromium`'s screenshot alone."""
+    return chromium(page, png)[0]
+
+
+# Appended to a page under test: once the animation is loaded (the page's last command), it lists
+# the meshes of each run's robot and ghosts (node path -> vertex count) and the clips' extent.
+SCENE_PROBE = """<script>
+(function probe() {
+  if (!viewer.animator.actions.length) return setTimeout(probe, 50);
+  const meshes = group => {
+    const out = {};
+    group.traverse(o => {
+      if (!o.isMesh) return;
+      const path = [];
+      for (let x = o.parent; x !== group; x = x.parent) path.unshift(x.name);
+      out[path.join("/")] = o.geometry.attributes.position.count;
+    });
+    return out;
+  };
+  const runs = viewer.scene.getObjectByName("pmke").children.map(
+    g => ({robot: meshes(g.getObjectByName("robot")), ghosts: meshes(g.getObjectByName("ghosts"))}));
+  document.body.dataset.scene = JSON.stringify({runs, duration: viewer.animator.duration,
+                                                actions: viewer.animator.actions.length});
+})();
+</script>"""
+
+
+def probed_screenshot(page: Path) -> tuple[np.ndarray, dict, float]:
+    """Screenshot of ``page`` with :data:`SCENE_PROBE` added, what the probe found, and the wall time, s."""
+    probed = page.with_name(page.stem + "-probed.html")
+    head, end, tail = page.read_text().rpartition("</body>")
+    probed.write_text(head + SCENE_PROBE + end + tail)
+    start = time.perf_counter()
+    image, dom = chromium(probed, page.with_suffix(".png"))
+    found = re.search(r'data-scene="([^"]*)"', dom)
+    assert found, "the page never loaded its animation"
+    return image, json.loads(html.unescape(found.group(1))), time.perf_counter() - start
 
 
 def pixel(replay, points: np.ndarray) -> np.ndarray:
@@ -56,35 +106,54 @@ def pixel(replay, points: np.ndarray) -> np.ndarray:
     return np.column_stack([(x + 1) / 2 * WIDTH, (1 - y) / 2 * HEIGHT])
 
 
+def arm_boxes(replay, pad: float, samples: slice = slice(0, 1)) -> list[tuple[slice, slice]]:
+    """Each run's screen box (rows, columns) around its skeleton at the IK samples ``samples``, padded by ``pad`` m."""
+    corners = pad * np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    boxes = []
+    for i, run in enumerate(replay.runs):
+        pts = np.vstack([skeleton(run.robot, q) for q in run.arrays["q"][samples]])
+        px = pixel(replay, replay.shown_at(i, (pts[:, None, :] + corners[None]).reshape(-1, 3)))
+        (x0, y0), (x1, y1) = np.maximum(px.min(0), 0).astype(int), px.max(0).astype(int)
+        boxes.append((slice(y0, y1), slice(x0, x1)))
+    return boxes
+
+
+def assert_arms_drawn(replay, shown: np.ndarray, hidden: np.ndarray, pad: float) -> None:
+    """The arms at their start pose account for the screenshots' difference, each inside its own box."""
+    assert shown.shape == (HEIGHT, WIDTH, 3)
+    changed = np.abs(shown - hidden).max(axis=2) > 0.15
+    inside = np.zeros_like(changed)
+    for run, box in zip(replay.runs, arm_boxes(replay, pad), strict=True):
+        inside[box] = True
+        assert changed[box].mean() > 0.03, f"{run.label}: only {changed[box].mean():.1%} of its arm's box changed"
+    assert changed.sum() > 2000
+    assert changed[inside].sum() / changed.sum() > 0.95  # the difference is the arms, nothing else
+
+
+def shown_and_hidden(replay, base: Path) -> tuple[Path, Path]:
+    """Write the page with the moving arms shown, and again with them hidden."""
+    shown, hidden = base / "shown.html", base / "hidden.html"
+    replay.write_html(shown)
+    replay.set_visible("robot", False)
+    replay.write_html(hidden)
+    replay.set_visible("robot", True)
+    return shown, hidden
+
+
 @pytest.fixture(scope="module")
 def shots(tmp_path_factory, result):
     base = tmp_path_factory.mktemp("browser")
     folders = [result("sim1", p).save(base / "sim1" / p) for p in ("pmke", "lsv")]
     # Paused at t = 0, so that both screenshots see the arms at their start pose.
     replay = build_replay(load_runs(folders), play=False)
-    shown, hidden = base / "shown.html", base / "hidden.html"
-    replay.write_html(shown)
-    replay.set_visible("robot", False)
-    replay.write_html(hidden)
+    shown, hidden = shown_and_hidden(replay, base)
     return replay, screenshot(shown, base / "shown.png"), screenshot(hidden, base / "hidden.png")
 
 
 def test_screenshot_shows_the_arms_where_the_camera_sees_them(shots):
     replay, shown, hidden = shots
-    assert shown.shape == (HEIGHT, WIDTH, 3)
-    changed = np.abs(shown - hidden).max(axis=2) > 0.15
-    inside = np.zeros_like(changed)
     # The region of each arm: its start-pose skeleton, padded by 5 cm (the links' and base's size).
-    pad = 0.05 * np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
-    for i, run in enumerate(replay.runs):
-        corners = (skeleton(run.robot, run.arrays["q"][0])[:, None, :] + pad[None]).reshape(-1, 3)
-        px = pixel(replay, replay.shown_at(i, corners))
-        (x0, y0), (x1, y1) = px.min(0), px.max(0)
-        inside[max(int(y0), 0):int(y1), max(int(x0), 0):int(x1)] = True
-        box = changed[max(int(y0), 0):int(y1), max(int(x0), 0):int(x1)]
-        assert box.mean() > 0.03, f"{run.label}: only {box.mean():.1%} of its arm's box changed"
-    assert changed.sum() > 2000
-    assert changed[inside].sum() / changed.sum() > 0.95  # the difference is the arms, nothing else
+    assert_arms_drawn(replay, shown, hidden, pad=0.05)
 
 
 def test_page_renders_offline_the_same_scene_apart_from_the_arms(shots):
@@ -92,3 +161,41 @@ def test_page_renders_offline_the_same_scene_apart_from_the_arms(shots):
     # Not a blank canvas: the page drew the background gradient, ghosts and paths without any network.
     assert hidden.std() > 0.02 and np.abs(np.diff(hidden, axis=0)).max() > 0.2
     assert np.mean(np.abs(shown - hidden).max(axis=2) > 0.15) < 0.2
+
+
+def test_the_animation_plays_in_the_page(shots, tmp_path):
+    replay, start, _ = shots
+    page = build_replay(replay.runs).write_html(tmp_path / "playing.html")  # plays from t = 0 when it opens
+    # After 3 s of virtual time the arms have moved along their 10 s paths (that the clips last the
+    # whole motion is checked on the three-planner pages' scenes).
+    moved = np.abs(screenshot(page, tmp_path / "playing.png") - start).max(axis=2) > 0.15
+    swept = np.zeros_like(moved)
+    for run, box in zip(replay.runs, arm_boxes(replay, 0.05, slice(None)), strict=True):
+        swept[box] = True
+        assert moved[box].mean() > 0.01, f"{run.label}: its arm did not move"
+    assert moved[swept].sum() / moved.sum() > 0.95  # what moved is the arms
+
+
+@pytest.mark.parametrize("arm,budget", BUDGETS)
+def test_three_planner_page_is_light_and_draws_every_arm_in_time(tmp_path, config, arm, budget):
+    # Paused at t = 0, default ghosts and stride: the heaviest page `pmke replay` writes.
+    replay = build_replay(load_runs(three_planner_folders(config, arm, tmp_path)), play=False)
+    shown, hidden = shown_and_hidden(replay, tmp_path)
+    assert shown.stat().st_size <= budget
+    start = time.perf_counter()
+    hidden_png = screenshot(hidden, hidden.with_suffix(".png"))
+    hidden_s = time.perf_counter() - start
+    shown_png, scene, shown_s = probed_screenshot(shown)
+    assert max(shown_s, hidden_s) < DRAW_TIME, f"screenshots took {shown_s:.1f} s and {hidden_s:.1f} s"
+    # An industrial arm's links and base are about 10 cm across.
+    assert_arms_drawn(replay, shown_png, hidden_png, pad=0.1)
+    # Every run drew every URDF visual and every ghost part, with the same meshes as the first run.
+    geom = arm_geometry(replay.runs[0].robot)
+    first = scene["runs"][0]
+    assert len(first["robot"]) == geom.visual.ngeoms and len(first["ghosts"]) == DEFAULT_GHOSTS * geom.ghost.ngeoms
+    assert all(count > 0 for count in first["robot"].values())
+    assert all(run == first for run in scene["runs"])
+    # The clips play the whole motion in real time: N samples dt apart.
+    run = replay.runs[0]
+    assert scene["duration"] == pytest.approx((len(run.arrays["t"]) - 1) * run.dt, rel=1e-4)
+    assert scene["actions"] == len(PLANNERS) * geom.visual.ngeoms

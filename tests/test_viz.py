@@ -15,14 +15,39 @@ import numpy as np
 import pytest
 from conftest import ROOT
 
+import pmke
 from pmke.cli import main
 from pmke.compare import run_compare
+from pmke.registry import robots_dir
+from viz.page import page_commands, scene_payload
 from viz.plots import make_figures
 from viz.replay import build_replay
 from viz.report import write_compare_artifacts
 from viz.runs import load_runs
 from viz.scene import arm_geometry
-from viz.window import page_commands
+from viz.style import DEFAULT_GHOSTS
+
+PLANNERS = ("pmke", "lsv", "wpinv")
+# A KUKA iiwa, if the installed example-robot-data ships one (6.0.0 does not); the UR5, six
+# joints of .dae meshes, then stands in for it under the same page budget.
+IIWA_URDF = next(iter(sorted(robots_dir().glob("*iiwa*/**/*.urdf"))), None)
+IIWA_LINE = {"robot": {"task": "xyz", "q_init": [0.0, 0.6, 0.0, -1.3, 0.0, 0.9, 0.0]},
+             "path": {"type": "line", "direction": [0.0, 1.0, -0.5], "length": 0.2, "duration": 10.0},
+             "planner": {"dt": 0.01}}
+# Three-planner pages (default ghosts and stride): the largest page size allowed, bytes (issue 15).
+BUDGETS = [pytest.param("panda_line", 8_000_000, id="panda"),
+           pytest.param("iiwa", 5_000_000, id="iiwa", marks=pytest.mark.skipif(
+               IIWA_URDF is None, reason="the installed example-robot-data ships no KUKA iiwa")),
+           pytest.param("ur5_line", 5_000_000, id="ur5")]
+
+
+def three_planner_folders(config, arm: str, base: Path) -> list[Path]:
+    """Result folders of PMKE, LSV and WPINV on ``arm``: a shipped config's name, or ``iiwa``."""
+    if arm == "iiwa":
+        cfg = pmke.config_from_dict({**IIWA_LINE, "robot": {**IIWA_LINE["robot"], "urdf": str(IIWA_URDF)}})
+    else:
+        cfg = config(arm)
+    return [pmke.plan(cfg, p).save(base / p) for p in PLANNERS]
 
 
 @pytest.fixture(scope="session")
@@ -146,8 +171,10 @@ def test_replay_animates_every_ik_step_in_real_time(sim1_runs):
         assert len(mine) == arm_geometry(sim1_runs[0].robot).visual.ngeoms  # every URDF visual is animated
         for a in mine:
             assert a["clip"]["fps"] == pytest.approx(1 / sim1_runs[0].dt)  # 100 keyframes per second
-            assert [len(t["keys"]) for t in a["clip"]["tracks"]] == [n, n]  # position and quaternion
-            assert a["clip"]["tracks"][0]["keys"][-1]["time"] == n - 1
+            position, quaternion = a["clip"]["tracks"]  # three.js's flat float32 times and values
+            assert [len(position["times"]), len(quaternion["times"])] == [n, n]
+            assert [len(position["values"]), len(quaternion["values"])] == [3 * n, 4 * n]
+            assert position["times"][-1] == n - 1
 
 
 def test_replay_stride_is_a_fixed_decimation(sim1_runs):
@@ -155,7 +182,7 @@ def test_replay_stride_is_a_fixed_decimation(sim1_runs):
     n = len(sim1_runs[0].arrays["t"])
     assert replay.frames == [(n + 3) // 4] * 2
     clip = _animations(replay.html())[0]["clip"]
-    assert clip["fps"] == pytest.approx(25.0) and len(clip["tracks"][0]["keys"]) == (n + 3) // 4
+    assert clip["fps"] == pytest.approx(25.0) and len(clip["tracks"][0]["times"]) == (n + 3) // 4
 
 
 def test_replay_draws_ghosts_path_and_trace_side_by_side(sim1_runs):
@@ -193,6 +220,34 @@ def test_panda_replay_loads_its_link_meshes(panda_page):
     stl = [c for c in objects if "/ghosts/" in c["path"] and c["object"]["geometries"]
            and c["object"]["geometries"][0].get("format") == "stl"]
     assert len(stl) == 3 * 8  # ghosts use the light collision meshes of links 1-7 and the hand
+
+
+# ---- page weight ------------------------------------------------------------
+def _mesh_bytes(cmd: dict) -> bytes:
+    """The mesh file a set_object command draws: a .dae text (Pinocchio's loader) or .stl bytes (meshcat's)."""
+    obj = cmd["object"]["object"]
+    data = obj["data"] if obj["type"] == "_meshfile_object" else cmd["object"]["geometries"][0]["data"]
+    return data.encode("utf-8") if isinstance(data, str) else bytes(data)
+
+
+@pytest.mark.parametrize("arm,budget", BUDGETS)
+def test_three_planner_page_fits_its_budget_with_each_mesh_once(tmp_path, config, arm, budget):
+    replay = build_replay(load_runs(three_planner_folders(config, arm, tmp_path)))
+    page = replay.write_html(tmp_path / "replay.html")
+    assert page.stat().st_size <= budget
+    html = page.read_text()
+    payload, objects = scene_payload(html), [c for c in page_commands(html) if c["type"] == "set_object"]
+    geom, checked, runs = arm_geometry(replay.runs[0].robot), 0, len(PLANNERS)
+    for model, part, uses in ((geom.visual, "/robot/", runs), (geom.ghost, "/ghosts/", runs * DEFAULT_GHOSTS)):
+        for g in model.geometryObjects:
+            if not g.meshPath.endswith((".dae", ".stl")):
+                continue
+            drawn = [_mesh_bytes(c) for c in objects if part in c["path"] and c["path"].endswith("/" + g.name)]
+            assert len(drawn) == uses and len(set(drawn)) == 1  # every run and every ghost draws the file ...
+            assert drawn[0].replace(b"\r\n", b"\n") == Path(g.meshPath).read_bytes().replace(b"\r\n", b"\n")
+            assert payload.count(drawn[0]) == 1  # ... held once in the page
+            checked += 1
+    assert checked >= 6
 
 
 # ---- compare ----------------------------------------------------------------

@@ -11,7 +11,8 @@ for 3D arms, seen from the front), in the order given:
   in the result's colour).
 
 The whole scene is shifted so that its centre is at the world origin, which is what
-meshcat's orbit camera looks at.
+meshcat's orbit camera looks at. The page holds each mesh once, however many runs and
+ghosts draw it (:mod:`viz.page`).
 """
 
 from __future__ import annotations
@@ -27,10 +28,13 @@ import meshcat
 import meshcat.geometry as mg
 import meshcat.transformations as tf
 import numpy as np
+import umsgpack
 from meshcat.animation import Animation
+from meshcat.commands import SetAnimation
 from pinocchio.visualize import MeshcatVisualizer
 
 from .files import write_text_atomic
+from .page import light_page
 from .runs import Run, evenly_spaced
 from .scene import arm_geometry, ee_positions, reference_points, skeleton
 from .style import DEFAULT_GHOSTS, rgb, run_color
@@ -75,8 +79,8 @@ class Replay:
             self.vis[f"{group}/{part}"].set_property("visible", visible)
 
     def html(self) -> str:
-        """The self-contained page (meshcat's ``static_html``) with a legend of the runs."""
-        page = self.vis.static_html()
+        """The self-contained page (meshcat's ``static_html``, each mesh once: :mod:`viz.page`) with a legend."""
+        page = light_page(self.vis.static_html())
         page = page.replace("<title>MeshCat</title>", "<title>pmke replay</title>", 1)
         head, end, tail = page.rpartition("</body>")  # the template's, after the embedded script
         return head + _legend(self.runs) + "\n" + end + tail if end else page
@@ -118,7 +122,7 @@ def build_replay(
         _draw_run(run, group, run_color(i), ghosts, animation, stride)
         groups.append(group.path.lower())
     eye = _camera(vis, everything - centre, planar)
-    vis.set_animation(animation, play=play, repetitions=1)
+    vis.window.send(_FlatAnimation(animation, play=play, repetitions=1))
     return Replay(vis, animation, runs, groups, stride, offsets, centre, eye)
 
 
@@ -160,6 +164,26 @@ def _animate(arm: MeshcatVisualizer, run: Run, group: meshcat.Visualizer, animat
             arm.display(run.robot.to_pin(run.arrays["q"][i]))
     finally:
         arm.viewer = live
+
+
+class _FlatAnimation(SetAnimation):
+    """meshcat's ``set_animation`` with each track as three.js's flat float32 ``times``/``values``.
+
+    meshcat writes one ``{time, value}`` dict per key: 66 k of them for three Panda runs, 3 MB
+    of msgpack that pure-Python umsgpack is slow to pack; three.js reads the flat arrays as they are.
+    """
+
+    __slots__ = ()
+
+    def lower(self) -> dict:
+        def f32(x: list) -> umsgpack.Ext:
+            return umsgpack.Ext(0x17, np.asarray(x, np.float32).tobytes())  # 0x17: meshcat's Float32Array
+
+        animations = [{"path": path.lower(), "clip": {"fps": clip.fps, "name": clip.name, "tracks": [
+            {"name": "." + t.name, "type": t.jstype, "times": f32(t.frames), "values": f32(t.values)}
+            for t in clip.tracks.values()]}} for path, clip in self.animation.clips.items()]
+        return {"type": "set_animation", "animations": animations,
+                "options": {"play": self.play, "repetitions": self.repetitions}, "path": ""}
 
 
 def stride_for_rate(dt: float, fps: float) -> int:

@@ -5,21 +5,17 @@
 (``ZMQWebSocketBridge.handle_zmq``: the scene tree, the caching, the static-page
 template) without binding sockets or starting a subprocess, so writing a page needs
 no port and no network. The page embeds meshcat's ``main.min.js`` and every command
-as a ``data:`` URL, so it works offline.
+as a ``data:`` URL, so it works offline (:mod:`viz.page` then makes it light).
 """
 
 from __future__ import annotations
 
-import base64
-import re
 from typing import Any
 
 import meshcat
 import umsgpack
 from meshcat.servers.tree import SceneTree
 from meshcat.servers.zmqserver import ZMQWebSocketBridge
-
-_COMMAND = re.compile(r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]*)"\)')
 
 
 class _Reply:
@@ -60,8 +56,3 @@ class OfflineWindow:
 def offline_visualizer() -> meshcat.Visualizer:
     """A visualizer whose ``static_html()`` works without a server."""
     return meshcat.Visualizer(window=OfflineWindow())
-
-
-def page_commands(html: str) -> list[dict[str, Any]]:
-    """Decode the meshcat commands embedded in a static page (for checks and debugging)."""
-    return [umsgpack.unpackb(base64.b64decode(m)) for m in _COMMAND.findall(html)]
