@@ -72,6 +72,7 @@ MAX_STEPS = 1_000_000  # a run beyond this is a typo, not a plan
 _NEEDS = {"line": ("direction", "length"), "circle": (), "waypoints": ("points",), "samples": ("file",)}
 _DEFAULT_PLANNER = "pmke"
 SECTIONS = ("robot", "path", "planner", "motors")
+DEFAULT_GRAVITY = (0.0, 0.0, -9.81)  # m/s^2, Pinocchio's
 
 
 @dataclass
@@ -164,7 +165,7 @@ def config_from_dict(raw: Any, base: Path | None = None, source: Path | None = N
         raise ConfigError(f"planner.dt: {dt} s over {psec['duration']} s is more than {MAX_STEPS:,} IK steps")
     n_steps = _whole_steps(psec["duration"], dt)
     robot = _robot(rsec, base)
-    robot.motors = motors_from_section(raw.get("motors"), [j.name for j in robot.joints])
+    set_dynamics(robot, rsec, raw.get("motors"))
     q_init = _q_init(rsec, robot)
     check_model(robot, q_init)
     path = sampled_path(psec, robot, q_init) if psec["type"] == "samples" else _path(psec, robot, q_init)
@@ -289,22 +290,25 @@ def _robot(sec: dict, base: Path | None) -> Robot:
             raise ConfigError(f"robot.max_acceleration: give one number or {robot.nv} (one per joint of "
                               f"{robot.name}), each > 0, in rad/s^2 (m/s^2 for sliding joints); got {acc}")
         robot.set_acceleration_limit(acc if len(acc) == robot.nv else acc[0])
-    _dynamics(sec, robot)
     return robot
 
 
-def _dynamics(sec: dict, robot: Robot) -> None:
-    """``gravity`` (m/s^2, world frame; default Pinocchio's -9.81 z) and ``torque_weights`` (W of the torque cost)."""
-    if sec["gravity"] is not None:
-        if len(sec["gravity"]) != 3:
-            raise ConfigError(f"robot.gravity: give 3 numbers (m/s^2, world frame), got {len(sec['gravity'])}")
-        robot.set_gravity(sec["gravity"])
-    w = sec["torque_weights"]
-    if w is not None:
-        if len(w) not in (1, robot.nv) or not all(x >= 0 for x in w) or not any(x > 0 for x in w):
-            raise ConfigError(f"robot.torque_weights: give one number or {robot.nv} (one per joint of {robot.name}), "
-                              f"each >= 0 and not all 0; got {w}")
-        robot.torque_weights = np.array(w * robot.nv if len(w) == 1 else w, float)
+def set_dynamics(robot: Robot, sec: dict[str, Any], motors: Any = None) -> None:
+    """Give ``robot`` the dynamics of a robot section and a ``motors:`` section (a config's, or a result's echo).
+
+    ``gravity`` (m/s^2, world frame; default Pinocchio's -9.81 z), ``torque_weights`` (W of the
+    torque cost; default identity) and the motors (:mod:`pmke.motors`); each is set, given or not.
+    """
+    g = sec.get("gravity")
+    if g is not None and len(g) != 3:
+        raise ConfigError(f"robot.gravity: give 3 numbers (m/s^2, world frame), got {len(g)}")
+    robot.set_gravity(DEFAULT_GRAVITY if g is None else g)
+    w = sec.get("torque_weights")
+    if w is not None and (len(w) not in (1, robot.nv) or not all(x >= 0 for x in w) or not any(x > 0 for x in w)):
+        raise ConfigError(f"robot.torque_weights: give one number or {robot.nv} (one per joint of {robot.name}), "
+                          f"each >= 0 and not all 0; got {w}")
+    robot.torque_weights = None if w is None else np.array(w * robot.nv if len(w) == 1 else w, float)
+    robot.motors = motors_from_section(motors, [j.name for j in robot.joints])
 
 
 def _q_init(sec: dict, robot: Robot) -> np.ndarray:

@@ -29,6 +29,7 @@ from scipy.interpolate import CubicSpline
 from .exceptions import ResultError
 from .result import load_result
 from .robot import load_robot
+from .validate import step_accelerations
 
 FORMATS = ("csv", "json")
 
@@ -42,7 +43,7 @@ def trajectory(run_dir: str | Path, rate: float | None = None, allow_invalid: bo
                           "not exported (allow_invalid / --allow-invalid to export it anyway)")
     t, q, qd = arrays["t"], arrays["q"], arrays["qd"]
     dt = float(t[1] - t[0])
-    qdd = np.diff(np.vstack([np.zeros((1, q.shape[1])), qd[:-1], np.zeros((1, q.shape[1]))]), axis=0) / dt
+    qdd = step_accelerations(qd, dt)
     if rate is not None:
         if not rate > 0 or not np.isfinite(rate):
             raise ResultError(f"rate: must be a positive number of samples per second (got {rate})")

@@ -48,9 +48,14 @@ class Verdict:
 
 def accelerations(motion: Motion) -> np.ndarray:
     """Joint accelerations (N+1, n), rad/s^2 or m/s^2, with rest before t_0 and after t_N."""
-    qd = np.vstack([np.zeros((1, motion.qd.shape[1])), motion.qd])
+    return step_accelerations(motion.qd, motion.dt)
+
+
+def step_accelerations(qd: np.ndarray, dt: float) -> np.ndarray:
+    """``(qd_i - qd_{i-1}) / dt`` for the step speeds ``qd`` (N+1, n), at rest before the first and after the last."""
+    qd = np.vstack([np.zeros((1, qd.shape[1])), qd])
     qd[-1] = 0.0  # qd[N] is 0 by definition: the arm is at rest after the run
-    return np.diff(qd, axis=0) / motion.dt
+    return np.diff(qd, axis=0) / dt
 
 
 def _limit_problem(model: ArmModel, motion: Motion) -> str | None:

@@ -15,9 +15,11 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
+import pmke
+from pmke.config import set_dynamics
 from pmke.costs import COSTS, TorqueCost, get_cost, rates, sample_rates
 from pmke.costs.dynamic import sample_motion
-from pmke.motors import motors_from_section
+from pmke.metrics import running_integral
 
 from .runs import Run
 from .style import joint_color, run_color, run_style
@@ -33,35 +35,28 @@ def chosen_cost(runs: list[Run]) -> str:
     return "kinetic_energy"
 
 
-def _dynamic_robot(run: Run):  # noqa: ANN202 (a pmke.Robot with the run's gravity and motors)
+def _dynamic_robot(run: Run) -> pmke.Robot:
+    """The run's robot with the gravity, torque weights and motors its result.json echoes."""
     cfg = run.meta.get("config") or {}
-    robot = run.robot
-    robot.set_gravity((cfg.get("robot") or {}).get("gravity", [0.0, 0.0, -9.81]))
-    robot.motors = motors_from_section(cfg.get("motors"), [j.name for j in robot.joints])
-    weights = (cfg.get("robot") or {}).get("torque_weights")
-    robot.torque_weights = None if weights is None else np.asarray(weights, float)
-    return robot
+    set_dynamics(run.robot, cfg.get("robot") or {}, cfg.get("motors"))
+    return run.robot
 
 
 def _running(run: Run, name: str) -> np.ndarray:
     """The running integral of cost ``name`` along the run, at every sample (0 at t_0)."""
     cost, q, qd = get_cost(name), run.arrays["q"], run.arrays["qd"]
-    if isinstance(cost, TorqueCost):
+    if isinstance(cost, TorqueCost):  # each sample's term already holds its step
         terms = sample_rates(cost, _dynamic_robot(run), q, np.full(len(q) - 1, run.dt))[1]
-        return np.concatenate([[0.0], np.cumsum(terms[:-1])])
-    return np.concatenate([[0.0], np.cumsum(rates(cost, run.robot, q, qd)[:-1]) * run.dt])
+        return running_integral(terms, 1.0)
+    return running_integral(rates(cost, run.robot, q, qd), run.dt)
 
 
 def _torques_and_power(run: Run, name: str) -> tuple[np.ndarray, np.ndarray]:
     robot, q = _dynamic_robot(run), run.arrays["q"]
     V, A, _ = sample_motion(robot, q, np.full(len(q) - 1, run.dt))
     tau = np.array([robot.torques(*s) for s in zip(q, V, A, strict=True)])
-    if name != "electrical":
-        return tau, tau * V
-    m = robot.motors
-    u = tau + m.viscous * V + m.coulomb * np.sign(V)
-    mech = u * V
-    return tau, m.copper * u**2 + (mech if m.regeneration else np.maximum(mech, 0.0))
+    power = COSTS["electrical"].joint_power(robot, tau, V) if name == "electrical" else tau * V
+    return tau, power
 
 
 def cost_figures(runs: list[Run]) -> dict[str, Figure]:

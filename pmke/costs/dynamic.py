@@ -24,6 +24,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model import ArmModel
+from ..motors import FRICTION_SPEED, POWER_SMOOTHING, Motors, assumed_motors
 from .base import Cost, register
 
 
@@ -200,13 +201,9 @@ def _scatter_block(Hd: np.ndarray, B: np.ndarray, B2: np.ndarray, blk: np.ndarra
     np.add.at(target, col, blk[keep] if p != o else 0.5 * (blk[keep] + blk[keep].transpose(0, 2, 1)))
 
 
-def _motors(model: ArmModel):  # noqa: ANN202 (a pmke.motors.Motors; costs stay below the config layer)
+def _motors(model: ArmModel) -> Motors:
     m = getattr(model, "motors", None)
-    if m is None:
-        from ..motors import assumed_motors
-
-        m = assumed_motors(model.nv)
-    return m
+    return assumed_motors(model.nv) if m is None else m
 
 
 @register
@@ -226,12 +223,16 @@ class Electrical(TorqueCost):
         return 2.0 * _motors(model).copper
 
     def torque_rate(self, model: ArmModel, tau: np.ndarray, v: np.ndarray, exact: bool = True) -> np.ndarray:
-        m = _motors(model)
         if not exact:
-            return self._smooth(m, tau, v)[0]
+            return self._smooth(_motors(model), tau, v)[0]
+        return np.sum(self.joint_power(model, tau, v), axis=1)
+
+    def joint_power(self, model: ArmModel, tau: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Each joint's exact electrical power (K, n), W: ``r_j u_j^2 + u_j v_j`` (or its positive part)."""
+        m = _motors(model)
         u = tau + m.viscous * v + m.coulomb * np.sign(v)
         x = u * v
-        return np.sum(m.copper * u**2 + (x if m.regeneration else np.maximum(x, 0.0)), axis=1)
+        return m.copper * u**2 + (x if m.regeneration else np.maximum(x, 0.0))
 
     def torque_derivatives(self, model: ArmModel, tau: np.ndarray, v: np.ndarray) -> TorqueRateDerivatives:
         value, (lt, lv, ltt, ltv, lvv) = self._smooth(_motors(model), tau, v, derivatives=True)
@@ -239,9 +240,7 @@ class Electrical(TorqueCost):
         return TorqueRateDerivatives(value, lt, lv, diag(ltt), diag(ltv), diag(lvv))
 
     @staticmethod
-    def _smooth(m, tau: np.ndarray, v: np.ndarray, derivatives: bool = False):  # noqa: ANN001, ANN205
-        from ..motors import FRICTION_SPEED, POWER_SMOOTHING
-
+    def _smooth(m: Motors, tau: np.ndarray, v: np.ndarray, derivatives: bool = False):  # noqa: ANN205
         r, th = m.copper, np.tanh(v / FRICTION_SPEED)
         f = m.viscous * v + m.coulomb * th
         f1 = m.viscous + m.coulomb * (1 - th**2) / FRICTION_SPEED

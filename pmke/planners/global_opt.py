@@ -290,10 +290,10 @@ class _Run:
 
     def _assembly_time(self) -> float:
         """Seconds :meth:`_motion` will take on the full grid, from a few samples timed now (with a margin)."""
-        rows = self.x_ref[: min(16, self.N + 1)]
+        rows = min(16, self.N + 1)
         began = time.perf_counter()
-        self._kinematics(np.tile(self.q_init, (len(rows), 1)))
-        return 2.0 * (time.perf_counter() - began) * (self.N + 1) / len(rows) + 0.01
+        self._kinematics(np.tile(self.q_init, (rows, 1)))
+        return 2.0 * (time.perf_counter() - began) * (self.N + 1) / rows + 0.01
 
     def _kinematics(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Task vectors and smallest singular values of the Jacobian at every row of Q."""
