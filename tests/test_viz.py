@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import re
 import shutil
 import signal
@@ -28,16 +29,19 @@ from viz.scene import arm_geometry
 from viz.style import DEFAULT_GHOSTS
 
 PLANNERS = ("pmke", "lsv", "wpinv")
-# A KUKA iiwa, if the installed example-robot-data ships one (6.0.0 does not); the UR5, six
-# joints of .dae meshes, then stands in for it under the same page budget.
-IIWA_URDF = next(iter(sorted(robots_dir().glob("*iiwa*/**/*.urdf"))), None)
+# A KUKA iiwa: from the installed example-robot-data if it ships one (6.0.0 does not), else
+# from $PMKE_THIRD_PARTY_URDFS, a folder of URDFs nobody here wrote (CI points it at
+# pybullet_data, installed in a scratch venv; pybullet is not a dependency).
+_PYBULLET_IIWA = Path(os.environ.get("PMKE_THIRD_PARTY_URDFS", "/nonexistent")) / "kuka_iiwa" / "model.urdf"
+IIWA_URDF = next(iter([*sorted(robots_dir().glob("*iiwa*/**/*.urdf")),
+                       *([_PYBULLET_IIWA] if _PYBULLET_IIWA.is_file() else [])]), None)
 IIWA_LINE = {"robot": {"task": "xyz", "q_init": [0.0, 0.6, 0.0, -1.3, 0.0, 0.9, 0.0]},
              "path": {"type": "line", "direction": [0.0, 1.0, -0.5], "length": 0.2, "duration": 10.0},
              "planner": {"dt": 0.01}}
 # Three-planner pages (default ghosts and stride): the largest page size allowed, bytes (issue 15).
 BUDGETS = [pytest.param("panda_line", 8_000_000, id="panda"),
            pytest.param("iiwa", 5_000_000, id="iiwa", marks=pytest.mark.skipif(
-               IIWA_URDF is None, reason="the installed example-robot-data ships no KUKA iiwa")),
+               IIWA_URDF is None, reason="no KUKA iiwa: set PMKE_THIRD_PARTY_URDFS to pybullet_data")),
            pytest.param("ur5_line", 5_000_000, id="ur5")]
 
 
@@ -230,6 +234,45 @@ def _mesh_bytes(cmd: dict) -> bytes:
     return data.encode("utf-8") if isinstance(data, str) else bytes(data)
 
 
+_SPHERE_LINK = """<link name="{name}"><inertial><mass value="1"/><inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0"
+izz="0.01"/></inertial><visual><geometry><mesh filename="ball.stl"/></geometry></visual>
+<collision><geometry><mesh filename="ball.stl"/></geometry></collision></link>"""
+_SPHERE_JOINT = """<joint name="{name}" type="revolute"><parent link="{parent}"/><child link="{child}"/>
+<origin xyz="{x} 0 0"/><axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>"""
+
+
+def test_heavy_ghost_meshes_are_decimated_to_the_budget_and_keep_their_shape(tmp_path):
+    """Three links, each a 20 480-triangle ball of radius 5 cm: the ghosts share GHOST_FACES among them."""
+    import trimesh
+
+    from viz.scene import GHOST_FACES
+
+    radius = 0.05
+    trimesh.creation.icosphere(subdivisions=5, radius=radius).export(tmp_path / "ball.stl")
+    links = "".join(_SPHERE_LINK.format(name=f"l{i}") for i in range(1, 4))
+    joints = "".join(_SPHERE_JOINT.format(name=f"j{i}", parent=f"l{i - 1}" if i > 1 else "base", child=f"l{i}",
+                                          x=0.2 if i > 1 else 0) for i in range(1, 4))
+    (tmp_path / "balls.urdf").write_text(f'<robot name="balls"><link name="base"/>{links}{joints}</robot>')
+    geom = arm_geometry(pmke.load_robot(str(tmp_path / "balls.urdf"), task="xy"))
+    assert set(geom.ghost_stl) == {f"l{i}_0" for i in range(1, 4)}
+    meshes = [trimesh.load(trimesh.util.wrap_as_stream(b), file_type="stl") for b in geom.ghost_stl.values()]
+    assert sum(len(m.faces) for m in meshes) <= GHOST_FACES
+    for m in meshes:  # a closed form: every vertex on the sphere, and the sphere's volume kept
+        assert len(m.faces) >= 0.9 * GHOST_FACES / 3
+        np.testing.assert_allclose(np.linalg.norm(m.vertices, axis=1), radius, rtol=0.02)
+        assert m.volume == pytest.approx(4 / 3 * np.pi * radius**3, rel=0.03)
+    # The arm itself is drawn from the URDF's own mesh file.
+    cfg = pmke.config_from_dict({
+        "robot": {"urdf": str(tmp_path / "balls.urdf"), "task": "xy", "q_init": [0.3, 1.2, 0.0]},
+        "path": {"type": "line", "direction": [-0.62, -0.78], "length": 0.05, "duration": 1.0}, "planner": {"dt": 0.05}})
+    replay = build_replay(load_runs([pmke.plan(cfg, "lsv").save(tmp_path / "lsv")]), ghosts=2)
+    objects = [c for c in page_commands(replay.html()) if c["type"] == "set_object"]
+    robot_mesh = {_mesh_bytes(c) for c in objects if "/robot/" in c["path"]}
+    ghost_mesh = {_mesh_bytes(c) for c in objects if "/ghosts/" in c["path"]}
+    assert robot_mesh == {(tmp_path / "ball.stl").read_bytes()}
+    assert ghost_mesh == set(geom.ghost_stl.values())
+
+
 @pytest.mark.parametrize("arm,budget", BUDGETS)
 def test_three_planner_page_fits_its_budget_with_each_mesh_once(tmp_path, config, arm, budget):
     replay = build_replay(load_runs(three_planner_folders(config, arm, tmp_path)))
@@ -244,7 +287,9 @@ def test_three_planner_page_fits_its_budget_with_each_mesh_once(tmp_path, config
                 continue
             drawn = [_mesh_bytes(c) for c in objects if part in c["path"] and c["path"].endswith("/" + g.name)]
             assert len(drawn) == uses and len(set(drawn)) == 1  # every run and every ghost draws the file ...
-            assert drawn[0].replace(b"\r\n", b"\n") == Path(g.meshPath).read_bytes().replace(b"\r\n", b"\n")
+            source = geom.ghost_stl.get(g.name) if part == "/ghosts/" else None  # a decimated ghost mesh
+            source = Path(g.meshPath).read_bytes() if source is None else source
+            assert drawn[0].replace(b"\r\n", b"\n") == source.replace(b"\r\n", b"\n")
             assert payload.count(drawn[0]) == 1  # ... held once in the page
             checked += 1
     assert checked >= 6

@@ -18,6 +18,7 @@ ghosts draw it (:mod:`viz.page`).
 from __future__ import annotations
 
 import html as html_lib
+import io
 import re
 import signal
 import time
@@ -28,6 +29,7 @@ import meshcat
 import meshcat.geometry as mg
 import meshcat.transformations as tf
 import numpy as np
+import pinocchio as pin
 import umsgpack
 from meshcat.animation import Animation
 from meshcat.commands import SetAnimation
@@ -135,7 +137,8 @@ def _draw_run(run: Run, group: meshcat.Visualizer, colour: str, ghosts: int, ani
     arm.initViewer(viewer=group)
     arm.loadViewerModel(rootNodeName="robot")
     arm.display(robot.to_pin(q[0]))
-    ghost = MeshcatVisualizer(geom.model, None, geom.ghost)
+    ghost = _GhostVisualizer(geom.model, None, geom.ghost)
+    ghost.stl = geom.ghost_stl
     ghost.initViewer(viewer=group)
     picks = evenly_spaced(len(q), ghosts)
     alpha = GHOST_OPACITY_PLANAR if run.task == "xy" else 1 - (1 - GHOST_COVERAGE_3D) ** (1 / max(len(picks), 1))
@@ -151,6 +154,18 @@ def _draw_run(run: Run, group: meshcat.Visualizer, colour: str, ghosts: int, ani
     group["trace"].set_object(mg.Line(mg.PointsGeometry(trace.T.astype(np.float32)),
                                       mg.LineBasicMaterial(color=int(colour[1:], 16))))
     _animate(arm, run, group, animation, stride)
+
+
+class _GhostVisualizer(MeshcatVisualizer):
+    """Pinocchio's visualizer, drawing a ghost mesh from its decimated bytes where there are some."""
+
+    stl: dict[str, bytes] = {}
+
+    def loadMeshFromFile(self, geometry_object: pin.GeometryObject):  # noqa: N802 (Pinocchio's name)
+        data = self.stl.get(geometry_object.name)
+        if data is None:
+            return super().loadMeshFromFile(geometry_object)
+        return mg.StlMeshGeometry.from_stream(io.BytesIO(data))
 
 
 def _animate(arm: MeshcatVisualizer, run: Run, group: meshcat.Visualizer, animation: Animation,

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from functools import lru_cache
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
+import trimesh
 
 import pmke
 from pmke.exceptions import RobotError
@@ -21,11 +23,21 @@ class ArmGeometry:
     is what the stroboscopic copies are drawn with: the collision model when the URDF
     has one (its meshes are far lighter, and a see-through copy needs no detail),
     else the visual model; parts fixed to the world (the base) are left out.
+    ``ghost_stl`` holds, by geometry name, the .stl bytes that replace a ghost mesh file
+    when the ghost's meshes together exceed :data:`GHOST_FACES` (:func:`ghost_meshes`).
     """
 
     model: pin.Model
     visual: pin.GeometryModel
     ghost: pin.GeometryModel
+    ghost_stl: dict[str, bytes] = field(default_factory=dict)
+
+
+# Triangles per ghost arm. A page draws runs x ghosts see-through arms, and a software
+# renderer's time grows with their triangles: 24 ghosts of pybullet's 22 k-triangle KUKA
+# took Chromium 25-170 s. A see-through copy reads as well with a tenth of them.
+GHOST_FACES = 3000
+_MIN_FACES = 60  # no ghost mesh is cut below this: a link must keep its outline
 
 
 @lru_cache(maxsize=8)
@@ -57,7 +69,45 @@ def arm_geometry(robot: pmke.Robot) -> ArmGeometry:
             ghost.removeGeometryObject(g.name)
     for g in ghost.geometryObjects:
         g.overrideMaterial = True  # so that the ghost colour also tints .dae meshes
-    return ArmGeometry(model, visual, ghost)
+    return ArmGeometry(model, visual, ghost, ghost_meshes(ghost))
+
+
+def ghost_meshes(ghost: pin.GeometryModel, faces: int = GHOST_FACES) -> dict[str, bytes]:
+    """Decimated .stl bytes for the ghost's .stl/.obj meshes, if together they exceed ``faces``.
+
+    Each mesh keeps its share of ``faces`` (at least ``_MIN_FACES``), by quadric edge
+    collapse (trimesh's ``simplify_quadric_decimation``, backed by fast-simplification).
+    A mesh trimesh cannot read, a .dae, or one already under its share is left as it is.
+    """
+    meshes = {}
+    for g in ghost.geometryObjects:
+        mesh = _read_mesh(g.meshPath) if g.meshPath.lower().endswith((".stl", ".obj")) else None
+        if mesh is not None:
+            meshes[g.name] = (g.meshPath, len(mesh.faces))
+    total = sum(n for _, n in meshes.values())
+    if total <= faces:
+        return {}
+    out = {}
+    for name, (path, n) in meshes.items():
+        target = max(_MIN_FACES, int(n * faces / total))
+        if target < n:
+            out[name] = _decimated_stl(path, target)
+    return out
+
+
+@lru_cache(maxsize=64)
+def _read_mesh(path: str) -> trimesh.Trimesh | None:
+    try:
+        mesh = trimesh.load(Path(path), force="mesh")  # merges an .stl's vertices: decimation needs the edges
+    except Exception:  # a file trimesh cannot read is drawn from the file, as before
+        return None
+    return mesh if isinstance(mesh, trimesh.Trimesh) and len(mesh.faces) else None
+
+
+@lru_cache(maxsize=64)
+def _decimated_stl(path: str, faces: int) -> bytes:
+    mesh = _read_mesh(path)
+    return mesh.simplify_quadric_decimation(face_count=faces).export(file_type="stl")
 
 
 def skeleton(robot: pmke.Robot, q: np.ndarray) -> np.ndarray:
