@@ -264,7 +264,8 @@ def test_heavy_ghost_meshes_are_decimated_to_the_budget_and_keep_their_shape(tmp
     # The arm itself is drawn from the URDF's own mesh file.
     cfg = pmke.config_from_dict({
         "robot": {"urdf": str(tmp_path / "balls.urdf"), "task": "xy", "q_init": [0.3, 1.2, 0.0]},
-        "path": {"type": "line", "direction": [-0.62, -0.78], "length": 0.05, "duration": 1.0}, "planner": {"dt": 0.05}})
+        "path": {"type": "line", "direction": [-0.62, -0.78], "length": 0.05, "duration": 1.0},
+        "planner": {"dt": 0.05}})
     replay = build_replay(load_runs([pmke.plan(cfg, "lsv").save(tmp_path / "lsv")]), ghosts=2)
     objects = [c for c in page_commands(replay.html()) if c["type"] == "set_object"]
     robot_mesh = {_mesh_bytes(c) for c in objects if "/robot/" in c["path"]}
