@@ -165,7 +165,10 @@ def build_parser() -> argparse.ArgumentParser:
 
     from viz.cli import add_parsers
 
+    from .cli_sweep import add_parsers as add_sweep_parsers
+
     add_parsers(sub)
+    add_sweep_parsers(sub)
     return p
 
 

@@ -113,6 +113,19 @@ class Config:
             raise ConfigError(f"{_where(name, exc.field)}: {exc.reason}") from None
         return settings
 
+    def with_planner(self, raw: Any) -> Config:
+        """This run under another ``planner`` section of the same ``dt``: robot, path and start are reused
+        (a sweep's worker plans many settings on one loaded arm)."""
+        name, dt, sections = _planner_section(raw)
+        if dt != self.dt:
+            raise ConfigError(f"planner.dt: {dt} s differs from the {self.dt} s this run's path was checked at")
+        cfg = dataclasses.replace(self, planner=name, sections=sections)
+        cfg.settings(name)
+        reason = PLANNERS[name].supports(cfg.robot)
+        if reason:
+            raise ConfigError(f"planner.name: {reason}")
+        return cfg
+
     def echo(self, name: str | None = None) -> dict[str, Any]:
         """The resolved config of a run of planner ``name``: every default filled in, only its settings."""
         name = name or self.planner
@@ -178,6 +191,30 @@ def config_from_dict(raw: Any, base: Path | None = None, source: Path | None = N
     cfg.data = {"robot": _robot_echo(rsec, robot, q_init), "path": _path_echo(psec), "steps": n_steps,
                 "motors": robot.motors.as_dict()}
     return cfg
+
+
+def config_field(dotted: str) -> tuple[Field, str | None]:
+    """The schema field a dotted config key names, and the planner it belongs to (None: every planner).
+
+    ``robot.KEY`` and ``path.KEY`` are the sections' keys, ``planner.dt`` the shared step,
+    ``planner.NAME.KEY`` planner NAME's own setting. Anything else is a ConfigError naming it.
+    """
+    parts = str(dotted).split(".")
+    tables = {"robot": ROBOT_FIELDS, "path": PATH_FIELDS}
+    if parts[0] in tables and len(parts) == 2:
+        if parts[1] not in tables[parts[0]]:
+            raise ConfigError(f"{dotted}: {parts[0]} has no key '{parts[1]}'{did_you_mean(parts[1], tables[parts[0]])}")
+        return tables[parts[0]][parts[1]], None
+    if parts == ["planner", "dt"]:
+        return Field("float", None), None
+    if parts[0] == "planner" and len(parts) == 3:
+        if parts[1] not in PLANNERS:
+            raise ConfigError(f"{dotted}: unknown planner '{parts[1]}'{did_you_mean(parts[1], PLANNERS)}")
+        own = _own_settings(parts[1])
+        if parts[2] not in own:
+            raise ConfigError(f"{dotted}: not a setting of {parts[1]}{did_you_mean(parts[2], own)}")
+        return own[parts[2]], parts[1]
+    raise ConfigError(f"{dotted}: not a config key; write robot.KEY, path.KEY, planner.dt or planner.PLANNER.KEY")
 
 
 def _whole_steps(duration: float, dt: float) -> int:

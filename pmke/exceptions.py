@@ -55,3 +55,7 @@ class SettingsError(PmkeError):
 
 class PlannerError(PmkeError):
     """A planner cannot run on this robot and task (for instance: no redundancy to optimise)."""
+
+
+class SweepError(PmkeError):
+    """A sweep file is malformed, or a sweep's table cannot be written."""

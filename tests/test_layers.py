@@ -20,10 +20,10 @@ LAYERS = [
     ["pmke.metrics", "pmke.reach", "pmke.result"],
     ["pmke.config"],
     ["pmke.api", "pmke.report", "pmke.bench", "pmke.export"],
-    ["pmke.compare"],
+    ["pmke.compare", "pmke.sweep"],  # many runs: a comparison, or a sweep on Dask
     ["pmke"],  # the package's public API
     ["viz"],  # reads results; never imported by the planning core
-    ["pmke.cli", "pmke.__main__", "viz.cli"],  # the command line composes planning and artifacts
+    ["pmke.cli", "pmke.cli_sweep", "pmke.__main__", "viz.cli"],  # the command line composes planning and artifacts
 ]
 
 

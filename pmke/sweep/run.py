@@ -1,0 +1,204 @@
+"""Running a sweep on Dask (``dask.distributed``): a LocalCluster by default, or an existing scheduler.
+
+Each task is one :func:`pmke.plan` call on a worker. A worker keeps the configs it has
+loaded (robot, path and start: the arm is parsed once), keyed by everything but the
+planner section. Rows come back as tasks finish and are flushed to the table every
+``FLUSH_S`` seconds. What never stops a sweep:
+
+- a task that raises becomes an ``error`` row with its message;
+- a worker that dies mid-task: Dask's scheduler reruns its tasks on other workers
+  (``distributed.scheduler.allowed-failures`` times, then the task is an error row);
+- Ctrl-C or SIGTERM: the rows finished so far are flushed; the same command resumes,
+  skipping every task already in the table.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Protocol
+
+from ..api import plan
+from ..config import Config, config_from_dict
+from ..exceptions import SweepError
+from .spec import Sweep, Task, load_sweep
+from .table import Table, table_schema
+
+FLUSH_S = 2.0  # s between writes of finished rows
+_CACHE = 32  # configs a worker thread keeps
+_ONE_THREAD = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+_local = threading.local()
+
+
+class SweepProgress(Protocol):
+    """What a sweep reports as it goes (the CLI draws a progress bar; the API default is silent)."""
+
+    def start(self, total: int, already: int, dashboard: str | None) -> None: ...
+    def update(self, row: dict[str, Any]) -> None: ...
+    def close(self) -> None: ...
+
+
+class _Silent:
+    def start(self, total: int, already: int, dashboard: str | None) -> None:
+        pass
+
+    def update(self, row: dict[str, Any]) -> None:
+        pass
+
+    def close(self) -> None:
+        pass
+
+
+@dataclass
+class SweepRun:
+    """What :func:`run_sweep` did: the table's folder, the counts, and every row (a pandas DataFrame)."""
+
+    out: Path
+    tasks: int
+    ran: int
+    skipped: int
+    errors: int
+    rows: Any
+    sweep: Sweep
+
+    @property
+    def meta(self) -> dict[str, Any]:
+        """What the summary and figures need: the sweep file, task count, swept keys, baseline and cost."""
+        s = self.sweep
+        return {"sweep": str(s.source) if s.source else None, "tasks": self.tasks, "keys": s.keys,
+                "baseline": s.baseline, "cost": s.cost}
+
+
+def run_task(task: Task, keep: str | None = None) -> dict[str, Any]:
+    """Plan one task (on a worker); a row of the table, an ``error`` row if anything raises."""
+    row: dict[str, Any] = {"task_id": task.task_id, "config": task.config, "planner": task.planner,
+                           "sample": task.sample, **task.params}
+    start = time.perf_counter()
+    try:
+        res = plan(_config(task), task.planner)
+        if keep:
+            res.save(Path(keep) / task.task_id)
+    except Exception as exc:  # noqa: BLE001 (a task's failure is a row, never the end of the sweep)
+        return {**row, "status": "error", "message": error_text(exc), "wall_time": time.perf_counter() - start}
+    m = res.metrics
+    return {**row, "status": res.status, "message": res.status_reason, "wall_time": res.wall_time,
+            "max_tracking_error": m["max_tracking_error"], "max_limit_violation": m["max_limit_violation"],
+            "singular": bool(res.motion.singular), **{f"cost.{k}": v for k, v in m["costs"].items()}}
+
+
+def error_text(exc: BaseException) -> str:
+    text = str(exc).strip().splitlines()
+    return f"{type(exc).__name__}: {text[0] if text else ''}"[:500]
+
+
+def _config(task: Task) -> Config:
+    cache: dict[str, Config] = _local.__dict__.setdefault("configs", {})
+    planner = dict(task.raw.get("planner") or {})
+    key = json.dumps([{k: v for k, v in task.raw.items() if k != "planner"}, planner.get("dt"), task.base],
+                     sort_keys=True)
+    if key not in cache:
+        if len(cache) >= _CACHE:
+            cache.pop(next(iter(cache)))
+        base = Path(task.base) if task.base else None
+        cache[key] = config_from_dict({**task.raw, "planner": {"dt": planner["dt"]} if "dt" in planner else {}},
+                                      base=base, source=base / f"{task.config}.yaml" if base else None)
+    return cache[key].with_planner(planner)
+
+
+def run_sweep(sweep: Sweep | str | Path, out: str | Path, *, scheduler: str | None = None,
+              workers: int | None = None, keep_motions: bool = False,
+              progress: SweepProgress | None = None) -> SweepRun:
+    """Run every task of ``sweep`` not yet in ``out``'s table (``pmke sweep``).
+
+    Args:
+        sweep: a :class:`Sweep` or the path of a sweep file.
+        out: the folder of the table (``results.parquet``), ``sweep.json`` and kept motions.
+        scheduler: address of a running Dask scheduler (``tcp://host:8786``); default: a
+            LocalCluster of ``workers`` processes (default: one per core), one thread each.
+        keep_motions: also save each task's result folder in ``out/motions/TASK_ID``
+            (on a cluster, ``out`` must be on a file system the workers share).
+        progress: told the counts and each finished row; default: silent.
+    """
+    sweep = sweep if isinstance(sweep, Sweep) else load_sweep(sweep)
+    progress = progress or _Silent()
+    tasks = sweep.tasks()
+    table = Table(out, table_schema({k: [t.params.get(k) for t in tasks] for k in sweep.keys}))
+    with table.writing(SweepRun(Path(out), len(tasks), 0, 0, 0, None, sweep).meta):
+        done = table.done_ids()
+        todo = [t for t in tasks if t.task_id not in done]
+        keep = str((Path(out) / "motions").resolve()) if keep_motions else None
+        ran = errors = 0
+        if todo:
+            with _client(scheduler, workers) as client:
+                progress.start(len(tasks), len(tasks) - len(todo), _dashboard(client))
+                for row in _rows(client, todo, keep, table, progress):
+                    ran += 1
+                    errors += row["status"] == "error"
+        else:
+            progress.start(len(tasks), len(tasks), None)
+        progress.close()
+        rows = table.read()
+    return SweepRun(Path(out), len(tasks), ran, len(tasks) - len(todo), errors, rows, sweep)
+
+
+def _rows(client: Any, todo: list[Task], keep: str | None, table: Table, progress: SweepProgress) -> Iterator[dict]:
+    from dask.distributed import as_completed
+
+    by_key = {f"pmke-{t.task_id}": t for t in todo}
+    futures = [client.submit(run_task, t, keep, key=k, pure=False) for k, t in by_key.items()]
+    pending: list[dict] = []
+    last = time.monotonic()
+    try:
+        for future, result in as_completed(futures, with_results=True, raise_errors=False):
+            if future.status == "error":  # a task Dask itself gave up on (a worker died too often)
+                t = by_key[future.key]
+                result = {"task_id": t.task_id, "config": t.config, "planner": t.planner, "sample": t.sample,
+                          **t.params, "status": "error", "message": error_text(future.exception())}
+            pending.append(result)
+            progress.update(result)
+            yield result
+            if time.monotonic() - last >= FLUSH_S:
+                table.append(pending)
+                pending, last = [], time.monotonic()
+    finally:
+        table.append(pending)  # what finished is kept, however the loop ends
+        client.cancel(futures)
+
+
+@contextmanager
+def _client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
+    from dask.distributed import Client, LocalCluster
+
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout="10s")
+        except (OSError, TimeoutError) as exc:
+            raise SweepError(f"--scheduler {scheduler}: cannot reach the scheduler ({error_text(exc)})") from None
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    n = workers or os.cpu_count() or 1
+    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                           silence_logs=logging.ERROR, env=_ONE_THREAD)
+    try:
+        with Client(cluster) as client:
+            yield client
+    finally:
+        cluster.close()
+
+
+def _dashboard(client: Any) -> str | None:
+    """The scheduler's dashboard address, if it serves one (it needs bokeh)."""
+    try:
+        return client.dashboard_link if "dashboard" in client.scheduler_info().get("services", {}) else None
+    except Exception:  # noqa: BLE001 (an address to print, never a reason to stop)
+        return None

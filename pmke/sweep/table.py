@@ -1,0 +1,115 @@
+"""A sweep's results table: one row per task, in Parquet, written as the tasks finish.
+
+``DIR/results.parquet`` is a Parquet dataset: a folder of part files, each written whole
+(to a hidden name, then renamed), so a crash or Ctrl-C loses only rows not yet flushed,
+and ``pandas.read_parquet(DIR / "results.parquet")`` reads every row written so far.
+Every part has the same Arrow schema, fixed when the sweep starts; ``DIR/sweep.json``
+records it, and a re-run with different columns is refused. One sweep at a time writes
+a table: a lock file (``filelock``, released by the OS if the process dies) keeps out
+a second one.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+from filelock import FileLock, Timeout
+
+from ..costs import COSTS
+from ..exceptions import SweepError
+
+SCHEMA = "pmke-sweep/1"
+TABLE = "results.parquet"
+FIXED: list[tuple[str, pa.DataType]] = [
+    ("task_id", pa.string()), ("config", pa.string()), ("planner", pa.string()), ("sample", pa.int64()),
+    ("status", pa.string()), ("message", pa.string()), ("wall_time", pa.float64()),
+    ("max_tracking_error", pa.float64()), ("max_limit_violation", pa.float64()), ("singular", pa.bool_()),
+    *[(f"cost.{c}", pa.float64()) for c in COSTS],
+]
+
+
+def table_schema(params: dict[str, list[Any]]) -> pa.Schema:
+    """The fixed columns, then one per swept key, typed from every value it takes (nullable)."""
+    fields = [pa.field(n, t) for n, t in FIXED]
+    for key, values in params.items():
+        try:
+            kind = pa.array([v for v in values if v is not None]).type
+        except (pa.ArrowInvalid, pa.ArrowTypeError):
+            raise SweepError(f"{key}: its values are of different kinds; give one kind") from None
+        fields.append(pa.field(key, kind))
+    return pa.schema(fields)
+
+
+class Table:
+    """The results of a sweep in folder ``out``: read what is there, append rows, one writer at a time."""
+
+    def __init__(self, out: str | Path, schema: pa.Schema) -> None:
+        self.out = Path(out)
+        self.schema = schema
+        self.folder = self.out / TABLE
+        self._lock = FileLock(str(self.out / ".sweep.lock"), timeout=0)
+        self._parts = 0
+
+    @contextmanager
+    def writing(self, meta: dict[str, Any]) -> Iterator[Table]:
+        """Hold the table's lock while the sweep writes it; check it holds the same columns."""
+        if self.out.exists() and not self.out.is_dir():
+            raise SweepError(f"{self.out}: exists and is not a folder")
+        self.folder.mkdir(parents=True, exist_ok=True)
+        try:
+            self._lock.acquire()
+        except Timeout:
+            raise SweepError(f"{self.out}: another pmke sweep is writing this table; wait for it or use "
+                             "another --out") from None
+        try:
+            self._check_meta(meta)
+            yield self
+        finally:
+            self._lock.release()
+
+    def _check_meta(self, meta: dict[str, Any]) -> None:
+        path = self.out / "sweep.json"
+        columns = self.schema.names
+        if path.is_file():
+            old = json.loads(path.read_text()).get("columns")
+            if old != columns:
+                raise SweepError(f"{self.out}: holds a sweep with other columns ({', '.join(old or [])[:120]}); "
+                                 "use another --out")
+        tmp = path.with_name(".sweep.json.tmp")
+        tmp.write_text(json.dumps({"schema": SCHEMA, "columns": columns, **meta}, indent=2))
+        os.replace(tmp, path)
+
+    def done_ids(self) -> set[str]:
+        """The task ids already in the table."""
+        if not any(self.folder.glob("part-*.parquet")):
+            return set()
+        return set(pq.read_table(self.folder, columns=["task_id"]).column("task_id").to_pylist())
+
+    def append(self, rows: list[dict[str, Any]]) -> None:
+        """Write ``rows`` as one new part file, whole or not at all."""
+        if not rows:
+            return
+        self._parts += 1
+        name = f"part-{time.strftime('%Y%m%d-%H%M%S')}-{os.getpid()}-{self._parts:05d}.parquet"
+        tmp = self.folder / f".{name}.tmp"
+        pq.write_table(pa.Table.from_pylist([self._fit(r) for r in rows], schema=self.schema), tmp)
+        os.replace(tmp, self.folder / name)
+
+    def _fit(self, row: dict[str, Any]) -> dict[str, Any]:
+        return {name: row.get(name) for name in self.schema.names}
+
+    def read(self):
+        """Every row so far, as a pandas DataFrame."""
+        import pandas as pd
+
+        if not any(self.folder.glob("part-*.parquet")):
+            return pd.DataFrame({n: pd.Series(dtype=object) for n in self.schema.names})
+        return pq.read_table(self.folder, schema=self.schema).to_pandas()

@@ -1,0 +1,229 @@
+"""``pmke sweep`` and ``pmke tune`` on a real Dask cluster of worker processes.
+
+The oracle for a row is a direct :func:`pmke.plan` call in this process with the same
+values; the table must hold every task exactly once whatever happens to the workers.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+import yaml
+from conftest import ROOT
+
+import pmke
+from pmke.sweep import load_sweep, run_sweep, sweep_from_dict
+from pmke.sweep.tune import tune
+
+PAPER = ROOT / "configs" / "paper"
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    from dask.distributed import LocalCluster
+
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                      silence_logs=50) as c:
+        yield c
+
+
+def _sweep(tmp_path: Path, body: dict) -> Path:
+    path = tmp_path / "sweep.yaml"
+    path.write_text(yaml.safe_dump(body))
+    return path
+
+
+def _plan(name: str, planner: str, settings: dict) -> pmke.Result:
+    raw = yaml.safe_load((PAPER / f"{name}.yaml").read_text())
+    raw["planner"] = {**raw.get("planner", {}), "name": planner,
+                      planner: {**(raw.get("planner", {}).get(planner) or {}), **settings}}
+    return pmke.plan(pmke.config_from_dict(raw, base=PAPER), planner)
+
+
+def test_rows_equal_direct_plans_and_a_failing_task_is_an_error_row(tmp_path, cluster):
+    body = {"configs": [str(PAPER / "sim1.yaml")], "planners": ["lsv", "pmke_paper"],
+            "grid": {"planner.pmke_paper.update_interval": [0.5, 0.375]}}  # 0.375 s: not whole IK steps
+    run = run_sweep(_sweep(tmp_path, body), tmp_path / "out", scheduler=cluster.scheduler_address)
+    rows = pd.read_parquet(tmp_path / "out" / "results.parquet")
+    assert len(rows) == run.tasks == 3 and rows["task_id"].is_unique
+    bad = rows[rows["planner.pmke_paper.update_interval"] == 0.375]
+    assert list(bad["status"]) == ["error"] and "whole multiple" in bad["message"].iloc[0]
+    for _, r in rows[rows["status"] != "error"].iterrows():
+        settings = {} if r["planner"] == "lsv" else {"update_interval": 0.5}
+        direct = _plan("sim1", r["planner"], settings)
+        assert r["status"] == direct.status == "ok"
+        assert r["cost.kinetic_energy"] == pytest.approx(direct.kinetic_energy_integral, rel=1e-9)
+        assert r["cost.torque"] == pytest.approx(direct.costs["torque"], rel=1e-9)
+        assert r["max_tracking_error"] == pytest.approx(direct.max_tracking_error, rel=1e-6, abs=1e-12)
+    assert run.errors == 1 and run.skipped == 0
+
+
+def test_planner_keys_multiply_only_their_planner_and_samples_repeat():
+    body = {"configs": [str(PAPER / "sim1.yaml"), str(PAPER / "sim2.yaml")], "planners": ["lsv", "pmke"],
+            "grid": {"planner.pmke.horizon": [2, 4, 6]},
+            "samples": {"count": 2, "seed": 3, "keys": {"path.duration": {"uniform": [8, 12]},
+                                                       "robot.q_init": {"perturb": 0.05}}}}
+    tasks = sweep_from_dict(body).tasks()
+    assert len(tasks) == 2 * 2 * (1 + 3)  # configs x samples x (LSV once + PMKE per horizon)
+    assert all("planner.pmke.horizon" not in t.params for t in tasks if t.planner == "lsv")
+    again = sweep_from_dict(body).tasks()
+    assert [t.task_id for t in again] == [t.task_id for t in tasks]
+    q0 = yaml.safe_load((PAPER / "sim1.yaml").read_text())["robot"]["q_init"]
+    for t in tasks:
+        assert 8 <= t.params["path.duration"] <= 12 and t.raw["path"]["duration"] == t.params["path.duration"]
+        if t.config == "sim1":
+            assert max(abs(a - b) for a, b in zip(t.params["robot.q_init"], q0, strict=True)) <= 0.05
+
+
+def test_a_family_gives_reachable_paths_and_the_same_ones_for_a_seed():
+    body = {"family": {"robot": "panda", "count": 3, "seed": 2, "size": [0.05, 0.1],
+                       "q_center": [0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5707, 0.785398]},
+            "planners": ["lsv"]}
+    first, second = sweep_from_dict(body).tasks(), sweep_from_dict(body).tasks()
+    assert [t.config for t in first] == ["family-0000", "family-0001", "family-0002"]
+    assert [t.raw for t in first] == [t.raw for t in second]
+    for t in first:
+        pmke.config_from_dict(t.raw)  # reachable: this would raise a PathError
+        assert 0.05 <= t.raw["path"].get("length", 3 * t.raw["path"].get("radius", 0)) <= 0.1 + 1e-12
+
+
+def test_a_killed_worker_leaves_every_task_in_the_table_exactly_once(tmp_path, cluster):
+    from dask.distributed import Client
+
+    body = {"configs": [str(PAPER / "sim1.yaml"), str(PAPER / "sim2.yaml")], "planners": ["lsv", "pmke"],
+            "grid": {"planner.pmke.update_interval": [0.5, 1.0]}}
+    with Client(cluster) as client:
+        pids = list(client.run(os.getpid).values())
+
+    class KillOnce:
+        killed: list[int] = []
+
+        def start(self, total, already, dashboard):
+            pass
+
+        def update(self, row):
+            if not self.killed:  # a worker is mid-task now: the other one just finished
+                for pid in pids:
+                    os.kill(pid, signal.SIGKILL)
+                    self.killed.append(pid)
+                    break
+
+        def close(self):
+            pass
+
+    progress = KillOnce()
+    run = run_sweep(_sweep(tmp_path, body), tmp_path / "out", scheduler=cluster.scheduler_address,
+                    progress=progress)
+    rows = pd.read_parquet(tmp_path / "out" / "results.parquet")
+    assert progress.killed
+    assert sorted(rows["task_id"]) == sorted(t.task_id for t in load_sweep(tmp_path / "sweep.yaml").tasks())
+    assert rows["task_id"].is_unique and set(rows["status"]) == {"ok"} and run.ran == len(rows) == 6
+
+
+def test_interrupt_then_resume_runs_each_task_once(tmp_path):
+    body = {"configs": [str(PAPER / "sim1.yaml"), str(PAPER / "sim2.yaml")], "planners": ["lsv", "pmke"],
+            "grid": {"planner.pmke.prediction_step": [0.5, 1.0], "planner.pmke.update_interval": [0.5, 1.0, 2.0]}}
+    sweep, out = _sweep(tmp_path, body), tmp_path / "out"
+    cmd = [sys.executable, "-m", "pmke", "sweep", str(sweep), "--out", str(out), "--workers", "1"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    deadline = time.monotonic() + 120
+    while not list((out / "results.parquet").glob("part-*.parquet")) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    first = pd.read_parquet(out / "results.parquet")
+    total = len(load_sweep(sweep).tasks())
+    assert 0 < len(first) < total and first["task_id"].is_unique
+    again = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert again.returncode == 0, again.stderr
+    assert f"{len(first)} of {total} tasks already in the table" in again.stderr
+    rows = pd.read_parquet(out / "results.parquet")
+    assert len(rows) == total and rows["task_id"].is_unique and set(rows["status"]) == {"ok"}
+    assert (out / "summary.md").is_file() and (out / "figures" / "ratios.png").is_file()
+
+
+def test_a_second_sweep_cannot_write_the_same_table(tmp_path):
+    from filelock import FileLock
+
+    out = tmp_path / "out"
+    out.mkdir()
+    with FileLock(str(out / ".sweep.lock")):
+        with pytest.raises(pmke.PmkeError, match="another pmke sweep is writing"):
+            run_sweep(_sweep(tmp_path, {"configs": [str(PAPER / "sim1.yaml")], "planners": ["lsv"]}), out)
+
+
+MALFORMED = {
+    "unknown key": ({"configs": "c.yaml", "planer": ["lsv"]}, ["planer", "unknown key", "planners"]),
+    "empty grid": ({"configs": "c.yaml", "grid": {"planner.pmke.horizon": []}}, ["grid.planner.pmke.horizon",
+                                                                               "non-empty"]),
+    "bad dotted name": ({"configs": "c.yaml", "grid": {"planner.pmke.horizn": [2]}}, ["grid.planner.pmke.horizn",
+                                                                                    "horizon"]),
+    "not a section": ({"configs": "c.yaml", "grid": {"robots.q_init": [[0]]}}, ["grid.robots.q_init"]),
+    "wrong type": ({"configs": "c.yaml", "grid": {"planner.pmke.horizon": [2, "four"]}},
+                   ["grid.planner.pmke.horizon[1]", "whole number"]),
+    "unknown planner": ({"configs": "c.yaml", "planners": ["lsv", "pmkee"]}, ["planners", "pmke"]),
+    "no such config": ({"configs": "missing.yaml"}, ["configs", "missing.yaml"]),
+    "bad sample": ({"configs": "c.yaml", "samples": {"count": 2, "keys": {"path.duration": {"normal": 1}}}},
+                   ["samples.keys.path.duration", "uniform"]),
+}
+
+
+@pytest.mark.parametrize("case", list(MALFORMED))
+def test_malformed_sweep_files_are_one_line_and_nothing_is_written(case, tmp_path, cli, one_line_error):
+    body, needles = MALFORMED[case]
+    (tmp_path / "c.yaml").write_text((PAPER / "sim1.yaml").read_text())
+    sweep = _sweep(tmp_path, body)
+    one_line_error(cli("sweep", str(sweep), "--out", str(tmp_path / "out")), str(sweep), *needles)
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_scheduler_and_a_worker_started_apart_are_reached_by_address(tmp_path, cli):
+    dask = Path(sys.executable).parent / "dask"
+    file = tmp_path / "scheduler.json"
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1"}
+    scheduler = subprocess.Popen([str(dask), "scheduler", "--scheduler-file", str(file), "--port", "0",
+                                  "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+    worker = None
+    try:
+        deadline = time.monotonic() + 60
+        while not file.is_file() and time.monotonic() < deadline:
+            time.sleep(0.1)
+        worker = subprocess.Popen([str(dask), "worker", "--scheduler-file", str(file), "--nthreads", "1",
+                                   "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
+        address = json.loads(file.read_text())["address"]
+        sweep = _sweep(tmp_path, {"configs": [str(PAPER / "sim1.yaml")], "planners": ["lsv", "pmke_paper"]})
+        proc = cli("sweep", str(sweep), "--out", str(tmp_path / "out"), "--scheduler", address)
+        assert proc.returncode == 0, proc.stderr
+        rows = pd.read_parquet(tmp_path / "out" / "results.parquet")
+        assert sorted(rows["planner"]) == ["lsv", "pmke_paper"] and set(rows["status"]) == {"ok"}
+        direct = _plan("sim1", "pmke_paper", {})
+        got = rows.loc[rows["planner"] == "pmke_paper", "cost.kinetic_energy"].iloc[0]
+        assert got == pytest.approx(direct.kinetic_energy_integral, rel=1e-9)
+    finally:
+        for p in (worker, scheduler):
+            if p is not None:
+                p.terminate()
+                p.wait(timeout=30)
+
+
+def test_tune_picks_the_least_energy_setting_and_writes_a_config_that_reproduces_it(tmp_path, cluster):
+    ranges = {"prediction_step": [0.5, 1.0], "horizon": [2], "update_interval": [0.5]}
+    t = tune(PAPER / "sim1.yaml", tmp_path / "out", ranges, with_global=False, scheduler=cluster.scheduler_address)
+    direct = {dT: _plan("sim1", "pmke", {"prediction_step": dT, "horizon": 2, "update_interval": 0.5})
+              for dT in ranges["prediction_step"]}
+    best = min(direct, key=lambda dT: direct[dT].kinetic_energy_integral)
+    assert t.settings == {"prediction_step": best, "horizon": 2, "update_interval": 0.5}
+    assert t.energy == pytest.approx(direct[best].kinetic_energy_integral, rel=1e-9)
+    assert t.references["pmke_paper"] == pytest.approx(_plan("sim1", "pmke_paper", {}).kinetic_energy_integral,
+                                                       rel=1e-9)
+    again = pmke.plan(pmke.load_config(t.config), "pmke")
+    assert again.kinetic_energy_integral == pytest.approx(t.energy, rel=1e-9)
