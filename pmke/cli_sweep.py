@@ -89,12 +89,10 @@ def _cmd_tune(args: argparse.Namespace) -> None:
     t = tune(args.config, out, ranges, with_global=not args.no_global, scheduler=args.scheduler,
              workers=args.workers, progress=_Bar())
     _artifacts(out, t.run.rows, t.run.meta)
-    print("tuned PMKE: " + ", ".join(f"{k} {v:g}" for k, v in t.settings.items()) + f"; {t.cost} {t.energy:.4e}")
-    for name, value in t.references.items():
-        if value is None:
-            print(f"  {name:10} no valid run")
-        else:
-            print(f"  {name:10} {value:.4e}  (tuned PMKE is {100 * (t.energy / value - 1):+.2f} %)")
+    over = f" (medians over {t.paths} paths)" if t.paths > 1 else ""
+    print("tuned PMKE: " + ", ".join(f"{k} {v:g}" for k, v in t.settings.items()) + f"; {t.cost} {t.energy:.4e}{over}")
+    for name, rel in t.references.items():
+        print(f"  against {name:10} " + ("no valid run" if rel is None else f"{100 * rel:+.2f} %"))
     print(f"wrote {t.config}, {out}/results.parquet and {out}/summary.md")
 
 
@@ -106,7 +104,7 @@ def add_parsers(sub: Any) -> None:
     s.set_defaults(func=_cmd_sweep)
 
     t = sub.add_parser("tune", help="sweep PMKE's prediction step, horizon and update interval on a config")
-    t.add_argument("config")
+    t.add_argument("config", help="a run file, or a sweep file whose configs and family are the paths")
     _common(t, "folder of tuned.yaml, the table and summary.md")
     t.add_argument("--prediction-step", type=_floats, help="dT values, s (default 0.25,0.5,1,2)")
     t.add_argument("--horizon", type=_ints, help="h values (default 2,4,6,8)")

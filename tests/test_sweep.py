@@ -51,9 +51,12 @@ def _plan(name: str, planner: str, settings: dict) -> pmke.Result:
 def test_rows_equal_direct_plans_and_a_failing_task_is_an_error_row(tmp_path, cluster):
     body = {"configs": [str(PAPER / "sim1.yaml")], "planners": ["lsv", "pmke_paper"],
             "grid": {"planner.pmke_paper.update_interval": [0.5, 0.375]}}  # 0.375 s: not whole IK steps
-    run = run_sweep(_sweep(tmp_path, body), tmp_path / "out", scheduler=cluster.scheduler_address)
+    run = run_sweep(_sweep(tmp_path, body), tmp_path / "out", scheduler=cluster.scheduler_address, keep_motions=True)
     rows = pd.read_parquet(tmp_path / "out" / "results.parquet")
     assert len(rows) == run.tasks == 3 and rows["task_id"].is_unique
+    for _, r in rows[rows["status"] == "ok"].iterrows():  # --keep-motions: each valid run's result folder
+        meta, arrays = pmke.load_result(tmp_path / "out" / "motions" / r["task_id"])
+        assert meta["planner"] == r["planner"] and meta["kinetic_energy_integral"] == r["cost.kinetic_energy"]
     bad = rows[rows["planner.pmke_paper.update_interval"] == 0.375]
     assert list(bad["status"]) == ["error"] and "whole multiple" in bad["message"].iloc[0]
     for _, r in rows[rows["status"] != "error"].iterrows():
@@ -223,7 +226,19 @@ def test_tune_picks_the_least_energy_setting_and_writes_a_config_that_reproduces
     best = min(direct, key=lambda dT: direct[dT].kinetic_energy_integral)
     assert t.settings == {"prediction_step": best, "horizon": 2, "update_interval": 0.5}
     assert t.energy == pytest.approx(direct[best].kinetic_energy_integral, rel=1e-9)
-    assert t.references["pmke_paper"] == pytest.approx(_plan("sim1", "pmke_paper", {}).kinetic_energy_integral,
-                                                       rel=1e-9)
+    paper = _plan("sim1", "pmke_paper", {}).kinetic_energy_integral
+    assert t.references["pmke_paper"] == pytest.approx(t.energy / paper - 1, rel=1e-9)
     again = pmke.plan(pmke.load_config(t.config), "pmke")
     assert again.kinetic_energy_integral == pytest.approx(t.energy, rel=1e-9)
+
+
+def test_tune_on_several_paths_ranks_by_the_median_ratio_to_each_paths_best(tmp_path, cluster):
+    sweep = _sweep(tmp_path, {"configs": [str(PAPER / "sim1.yaml"), str(PAPER / "sim2.yaml")]})
+    ranges = {"prediction_step": [0.5, 1.0], "horizon": [2], "update_interval": [0.5]}
+    t = tune(sweep, tmp_path / "out", ranges, with_global=False, scheduler=cluster.scheduler_address)
+    cost = {(s, dT): _plan(s, "pmke", {"prediction_step": dT, "horizon": 2, "update_interval": 0.5})
+            .kinetic_energy_integral for s in ("sim1", "sim2") for dT in (0.5, 1.0)}
+    score = {dT: sorted(cost[s, dT] / min(cost[s, 0.5], cost[s, 1.0]) for s in ("sim1", "sim2")) for dT in (0.5, 1.0)}
+    best = min(score, key=lambda dT: sum(score[dT]) / 2)  # the median of two is their mean
+    assert t.settings["prediction_step"] == best and t.paths == 2
+    assert yaml.safe_load(t.config.read_text()) == {"planner": {"pmke": t.settings}}

@@ -33,7 +33,10 @@ from .table import Table, table_schema
 
 FLUSH_S = 2.0  # s between writes of finished rows
 _CACHE = 32  # configs a worker thread keeps
-_ONE_THREAD = {k: "1" for k in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+_BLAS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
+# A worker's statistical profiler takes the GIL every 10 ms to sample the running task's stack;
+# a sweep's tasks need no profile (the table has their times).
+_QUIET_WORKERS = {"distributed.worker.profile.enabled": False, "distributed.admin.system-monitor.gil.enabled": False}
 _local = threading.local()
 
 
@@ -186,9 +189,15 @@ def _client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
         finally:
             client.close()
         return
-    n = workers or os.cpu_count() or 1
-    cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
-                           silence_logs=logging.ERROR, env=_ONE_THREAD)
+    import dask
+
+    cores = os.cpu_count() or 1
+    n = workers or cores
+    # The cores left over by fewer workers go to BLAS (set before a worker imports numpy).
+    blas = {k: str(max(1, cores // n)) for k in _BLAS}
+    with dask.config.set(_QUIET_WORKERS):  # the nanny hands the workers this config
+        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, dashboard_address=":0",
+                               silence_logs=logging.ERROR, env=blas)
     try:
         with Client(cluster) as client:
             yield client

@@ -9,20 +9,21 @@ the config with those settings, ``results.parquet`` and ``summary.md`` the sweep
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import pandas as pd
 import yaml
 
-from ..config import config_field, load_config
+from ..config import config_field, config_from_dict, load_config
 from ..exceptions import ConfigError, SettingsError, SweepError
 from ..output import write_text_atomic
 from ..planners import PLANNERS
 from ..yamlio import read_yaml
 from .run import SweepRun, run_sweep
-from .spec import sweep_from_dict
-from .summary import with_ratios
+from .spec import TOP_KEYS, Sweep, load_sweep, sweep_from_dict
 
 RANGES: dict[str, list] = {"prediction_step": [0.25, 0.5, 1.0, 2.0], "horizon": [2, 4, 6, 8],
                            "update_interval": [0.25, 0.5, 1.0]}
@@ -30,37 +31,60 @@ RANGES: dict[str, list] = {"prediction_step": [0.25, 0.5, 1.0, 2.0], "horizon": 
 
 @dataclass
 class Tuned:
-    """The tuned settings, their cost, and the references' costs (None: no valid run)."""
+    """The tuned settings; the tuned PMKE's cost (the median over the paths of a family) and its relative
+    difference to each reference, ``tuned / reference - 1`` (the median over the paths; None: no valid pair)."""
 
     settings: dict[str, Any]
     cost: str
     energy: float
     references: dict[str, float | None]
+    paths: int
     config: Path
     run: SweepRun
 
 
-def tune(config: str | Path, out: str | Path, ranges: dict[str, list] | None = None, with_global: bool = True,
+def tune(source: str | Path, out: str | Path, ranges: dict[str, list] | None = None, with_global: bool = True,
          **run: Any) -> Tuned:
-    """Sweep PMKE's window settings on ``config`` (``pmke tune``); ``run`` goes to :func:`run_sweep`."""
-    path = Path(config)
-    cfg = load_config(path)
+    """Sweep PMKE's window settings (``pmke tune``); ``run`` goes to :func:`run_sweep`.
+
+    ``source`` is a run file, or a sweep file whose ``configs`` and ``family`` give the paths
+    (its grid and planners are not used). On several paths a setting's score is the median,
+    over the paths, of its cost over the best setting's on that path; settings valid on more
+    paths rank first.
+    """
+    path = Path(source)
+    base = _paths(path)
+    cfgs = [config_from_dict(raw, base=Path(b) if b else None) for _, raw, b, _ in base.configs]
     ranges = {**RANGES, **(ranges or {})}
-    cost = cfg.settings("pmke").cost
-    combos = [c for c in _combos(ranges) if _accepted(cfg, c)]
+    cost = cfgs[0].settings("pmke").cost
+    combos = [c for c in _combos(ranges) if all(_accepted(cfg, c) for cfg in cfgs)]
     if not combos:
-        raise SweepError("tune: no combination of the ranges is a valid PMKE setting on this config")
-    refs = ["pmke_paper", *(["wpinv"] if _wpinv_minimises(cfg, cost) else []), *(["global"] if with_global else [])]
-    sweep = sweep_from_dict({"configs": [str(path.resolve())], "planners": ["pmke", *refs], "baseline": "pmke",
-                             "cost": cost, "grid": {f"planner.pmke.{k}": v for k, v in ranges.items()}})
-    sweep.combos = [{f"planner.pmke.{k}": v for k, v in c.items()} for c in combos]
+        raise SweepError("tune: no combination of the ranges is a valid PMKE setting on every path")
+    refs = ["pmke_paper", *(["wpinv"] if _wpinv_minimises(cfgs[0], cost) else []),
+            *(["global"] if with_global else [])]
+    keys = [f"planner.pmke.{k}" for k in ranges]
+    sweep = dataclasses.replace(base, planners=["pmke", *refs], baseline="pmke", cost=cost, samples=None,
+                                grid={k: ranges[k.removeprefix("planner.pmke.")] for k in keys},
+                                combos=[{f"planner.pmke.{k}": v for k, v in c.items()} for c in combos])
     res = run_sweep(sweep, out, **run)
-    rows = with_ratios(res.rows, sweep.keys, "pmke", cost)
-    best = _best(rows, cost)
-    settings = {k.removeprefix("planner.pmke."): _plain(k, best[k]) for k in sweep.keys}
-    references = {p: _least(rows, p, cost) for p in refs}
-    tuned = write_text_atomic(Path(out) / "tuned.yaml", yaml.safe_dump(_tuned_raw(path, settings), sort_keys=False))
-    return Tuned(settings, cost, float(best[f"cost.{cost}"]), references, tuned, res)
+    best, tuned_costs = _best(res.rows, keys, cost)
+    settings = {k.removeprefix("planner.pmke."): _plain(k, v) for k, v in zip(keys, best, strict=True)}
+    references = {p: _relative(res.rows, tuned_costs, p, cost) for p in refs}
+    # A run file gets its tuned copy; many paths, the planner section to merge into their configs.
+    raw = _tuned_raw(path, settings) if base.source is None else {"planner": {"pmke": settings}}
+    tuned = write_text_atomic(Path(out) / "tuned.yaml", yaml.safe_dump(raw, sort_keys=False))
+    return Tuned(settings, cost, float(tuned_costs.median()), references, len(cfgs), tuned, res)
+
+
+def _paths(path: Path) -> Sweep:
+    """The paths to tune on: a sweep file's configs and family, or one run file."""
+    if not path.is_file():
+        raise SweepError(f"{path}: no such config or sweep file")
+    raw = read_yaml(path)
+    if isinstance(raw, dict) and raw and set(raw) <= set(TOP_KEYS) and not set(raw) & {"robot", "path"}:
+        return load_sweep(path)
+    load_config(path)  # a run file's own problems, named as pmke run names them
+    return sweep_from_dict({"configs": [str(path.resolve())]})
 
 
 def _combos(ranges: dict[str, list]) -> list[dict[str, Any]]:
@@ -87,16 +111,25 @@ def _wpinv_minimises(cfg: Any, cost: str) -> bool:
         return False
 
 
-def _best(rows: Any, cost: str) -> Any:
-    sel = rows[(rows["planner"] == "pmke") & (rows["status"] == "ok")]
-    if sel.empty:
+def _best(rows: Any, keys: list[str], cost: str) -> tuple[tuple, Any]:
+    """The best setting's values, and its cost on each path (a Series indexed by config)."""
+    pm = rows[(rows["planner"] == "pmke") & (rows["status"] == "ok")].copy()
+    if pm.empty:
         raise SweepError("tune: no PMKE setting gave a valid motion; see summary.md")
-    return sel.loc[sel[f"cost.{cost}"].idxmin()]
+    col = f"cost.{cost}"
+    pm["score"] = pm[col] / pm.groupby("config")[col].transform("min")
+    ranked = pm.groupby(keys).agg(valid=("score", "size"), score=("score", "median"))
+    ranked = ranked.sort_values(["valid", "score"], ascending=[False, True])
+    best = ranked.index[0] if isinstance(ranked.index[0], tuple) else (ranked.index[0],)
+    mine = pm[(pm[keys] == pd.Series(best, index=keys)).all(axis=1)]
+    return best, mine.set_index("config")[col]
 
 
-def _least(rows: Any, planner: str, cost: str) -> float | None:
-    sel = rows[(rows["planner"] == planner) & (rows["status"] == "ok")]
-    return float(sel[f"cost.{cost}"].min()) if len(sel) else None
+def _relative(rows: Any, tuned: Any, planner: str, cost: str) -> float | None:
+    """Median over the paths of tuned / reference - 1 (paths where both are valid)."""
+    ref = rows[(rows["planner"] == planner) & (rows["status"] == "ok")].set_index("config")[f"cost.{cost}"]
+    both = tuned.index.intersection(ref.index)
+    return float((tuned[both] / ref[both] - 1).median()) if len(both) else None
 
 
 def _plain(key: str, v: Any) -> Any:
