@@ -58,15 +58,18 @@ def main(repeats: int = 1) -> None:
                 times[name].append(fn())
                 print(f"[{r + 1}/{repeats}] {name}: {times[name][-1]:.1f} s", file=sys.stderr, flush=True)
     med = {k: statistics.median(v) for k, v in times.items()}
-    print(f"40 tasks (paper sims x PMKE prediction step x horizon), median of {repeats}:")
+
+    def ratio(a: str, b: str) -> float:  # paired within a round: this machine's speed drifts between rounds
+        return statistics.median(x / y for x, y in zip(times[a], times[b], strict=True))
+
+    print(f"40 tasks (paper sims x PMKE prediction step x horizon), {repeats} rounds; median times:")
     for k, v in med.items():
         print(f"  {k:10} {v:6.1f} s")
-    print(f"speed-up, 2 workers over 1: {med['1 worker'] / med['2 workers']:.2f}x (goal >= 1.7)")
-    print(f"overhead, 1 worker over the plain loop: {100 * (med['1 worker'] / med['loop'] - 1):+.1f} % "
-          "(goal <= +10 %)")
-    print(f"  of which per task (a worker already up, on a running cluster): "
-          f"{100 * (med['1 warm'] / med['loop'] - 1):+.1f} %")
-
+    print("ratios within a round, median over the rounds:")
+    print(f"  speed-up, 2 workers over 1: {ratio('1 worker', '2 workers'):.2f}x (goal >= 1.7)")
+    print(f"  overhead, 1 worker over the plain loop: {100 * (ratio('1 worker', 'loop') - 1):+.1f} % (goal <= +10 %)")
+    print("  of which per task (a worker already up, on a running cluster): "
+          f"{100 * (ratio('1 warm', 'loop') - 1):+.1f} %")
 
 if __name__ == "__main__":
     main(*(int(a) for a in sys.argv[1:2]))
