@@ -177,16 +177,49 @@ MALFORMED = {
     "no such config": ({"configs": "missing.yaml"}, ["configs", "missing.yaml"]),
     "bad sample": ({"configs": "c.yaml", "samples": {"count": 2, "keys": {"path.duration": {"normal": 1}}}},
                    ["samples.keys.path.duration", "uniform"]),
+    "no grid keys": ({"configs": "c.yaml", "grid": {}}, ["grid", "at least one"]),
+    "not a choice": ({"configs": "c.yaml", "grid": {"robot.task": ["xyzz"]}}, ["grid.robot.task[0]", "'xyz'"]),
+    "a sweep file as config": ({"configs": str(ROOT / "configs" / "sweeps" / "paper_window.yaml")},
+                               ["paper_window.yaml", "unknown section"]),
+    "key of no swept planner": ({"configs": "c.yaml", "planners": ["lsv"], "grid": {"planner.pmke.horizon": [2]}},
+                                ["planner.pmke.horizon", "not one of the sweep's planners"]),
+    "baseline multiplied": ({"configs": "c.yaml", "planners": ["pmke", "lsv"],
+                             "grid": {"planner.pmke.horizon": [2, 4]}}, ["baseline", "planner.pmke.horizon"]),
 }
 
 
 @pytest.mark.parametrize("case", list(MALFORMED))
 def test_malformed_sweep_files_are_one_line_and_nothing_is_written(case, tmp_path, cli, one_line_error):
     body, needles = MALFORMED[case]
-    (tmp_path / "c.yaml").write_text((PAPER / "sim1.yaml").read_text())
+    raw = yaml.safe_load((PAPER / "sim1.yaml").read_text())
+    raw["robot"]["urdf"] = str(ROOT / "robots" / "space3dof.urdf")
+    (tmp_path / "c.yaml").write_text(yaml.safe_dump(raw))
     sweep = _sweep(tmp_path, body)
     one_line_error(cli("sweep", str(sweep), "--out", str(tmp_path / "out")), str(sweep), *needles)
     assert not (tmp_path / "out").exists()
+
+
+def test_an_address_that_is_no_scheduler_is_one_line_and_nothing_is_written(tmp_path, cli, one_line_error):
+    sweep = _sweep(tmp_path, {"configs": [str(PAPER / "sim1.yaml")], "planners": ["lsv"]})
+    one_line_error(cli("sweep", str(sweep), "--out", str(tmp_path / "out"), "--scheduler", "notaurl"),
+                   "--scheduler notaurl", "cannot reach")
+    assert not (tmp_path / "out").exists()
+
+
+def test_list_keys_and_uniform_durations_sweep_and_summarise(tmp_path, cluster):
+    from pmke.sweep.summary import write_summary
+    from viz.sweepplots import write_sweep_figures
+
+    q0 = [0.0, 0.327, -0.754]
+    body = {"configs": [str(PAPER / "sim1.yaml")], "planners": ["lsv"],
+            "grid": {"robot.q_init": [q0, [0.0, 0.33, -0.75]]},
+            "samples": {"count": 2, "seed": 4, "keys": {"path.duration": {"uniform": [8, 12]}}}}
+    run = run_sweep(_sweep(tmp_path, body), tmp_path / "out", scheduler=cluster.scheduler_address)
+    assert set(run.rows["status"]) == {"ok"} and len(run.rows) == 4  # durations on the dt grid
+    assert all(abs(d * 100 - round(d * 100)) < 1e-6 for d in run.rows["path.duration"])
+    figures = write_sweep_figures(tmp_path / "out", run.rows, run.meta)
+    text = write_summary(tmp_path / "out", run.rows, run.meta, figures).read_text()
+    assert "4 of 4 tasks" in text and "figures/ratios.png" in text
 
 
 def test_a_scheduler_and_a_worker_started_apart_are_reached_by_address(tmp_path, cli):
@@ -230,6 +263,12 @@ def test_tune_picks_the_least_energy_setting_and_writes_a_config_that_reproduces
     assert t.references["pmke_paper"] == pytest.approx(t.energy / paper - 1, rel=1e-9)
     again = pmke.plan(pmke.load_config(t.config), "pmke")
     assert again.kinetic_energy_integral == pytest.approx(t.energy, rel=1e-9)
+    # Narrower ranges into the same folder: its tasks are in the table already, and only they count.
+    other = 1.0 if best == 0.5 else 0.5
+    narrow = tune(PAPER / "sim1.yaml", tmp_path / "out", {**ranges, "prediction_step": [other]}, with_global=False,
+                  scheduler=cluster.scheduler_address)
+    assert narrow.settings["prediction_step"] == other and narrow.run.ran == 0
+    assert sorted(narrow.run.rows["planner"]) == ["pmke", "pmke_paper", "wpinv"]  # this tune's tasks only
 
 
 def test_tune_on_several_paths_ranks_by_the_median_ratio_to_each_paths_best(tmp_path, cluster):

@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 from ..config import config_from_dict
-from ..exceptions import PmkeError, SweepError, did_you_mean
+from ..exceptions import ConfigError, PmkeError, SweepError, did_you_mean
 from ..robot import TASK_ROWS, load_robot
 
 KEYS = ("robot", "task", "ee_frame", "count", "seed", "shapes", "size", "duration", "spread", "q_center", "planner")
@@ -114,6 +114,10 @@ def family_configs(family: Family) -> list[tuple[str, dict, str | None, str]]:
                                          lower, upper))
         try:
             config_from_dict(raw)
+        except ConfigError as exc:
+            if str(exc).startswith("planner"):  # the family's own planner section, not this draw's reach
+                raise SweepError(f"family.{exc}") from None
+            continue
         except PmkeError:
             continue
         out.append((f"family-{len(out):04d}", raw, None, f"family:{family.ident()}:{len(out)}"))

@@ -20,7 +20,7 @@ import os
 import threading
 import time
 from collections.abc import Iterator
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -132,46 +132,61 @@ def run_sweep(sweep: Sweep | str | Path, out: str | Path, *, scheduler: str | No
     sweep = sweep if isinstance(sweep, Sweep) else load_sweep(sweep)
     progress = progress or _Silent()
     tasks = sweep.tasks()
-    table = Table(out, table_schema({k: [t.params.get(k) for t in tasks] for k in sweep.keys}))
-    with table.writing(SweepRun(Path(out), len(tasks), 0, 0, 0, None, sweep).meta):
-        done = table.done_ids()
-        todo = [t for t in tasks if t.task_id not in done]
-        keep = str((Path(out) / "motions").resolve()) if keep_motions else None
-        ran = errors = 0
-        if todo:
-            with _client(scheduler, workers) as client:
-                progress.start(len(tasks), len(tasks) - len(todo), _dashboard(client))
-                for row in _rows(client, todo, keep, table, progress):
-                    ran += 1
-                    errors += row["status"] == "error"
-        else:
-            progress.start(len(tasks), len(tasks), None)
-        progress.close()
-        rows = table.read()
+    table = Table(out, table_schema(sweep.keys))
+    todo = [t for t in tasks if t.task_id not in table.done_ids()]
+    keep = str((Path(out) / "motions").resolve()) if keep_motions else None
+    ran = errors = 0
+    # The cluster first: a scheduler that cannot be reached is refused before DIR exists.
+    with _client(scheduler, workers) if todo else nullcontext() as client:
+        with table.writing(SweepRun(Path(out), len(tasks), 0, 0, 0, None, sweep).meta):
+            done = table.done_ids()  # again, under the lock
+            todo = [t for t in todo if t.task_id not in done]
+            progress.start(len(tasks), len(tasks) - len(todo), _dashboard(client) if todo else None)
+            for row in _rows(client, todo, keep, table, progress) if todo else []:
+                ran += 1
+                errors += row["status"] == "error"
+            progress.close()
+            rows = table.read()
+    ids = {t.task_id for t in tasks}  # rows of tasks this sweep no longer has stay in the table, unreported
+    rows = rows[rows["task_id"].isin(ids)].reset_index(drop=True)
     return SweepRun(Path(out), len(tasks), ran, len(tasks) - len(todo), errors, rows, sweep)
 
 
 def _rows(client: Any, todo: list[Task], keep: str | None, table: Table, progress: SweepProgress) -> Iterator[dict]:
+    """Submit ``todo``; yield each row as its task finishes, while a thread flushes them every FLUSH_S."""
     from dask.distributed import as_completed
 
     by_key = {f"pmke-{t.task_id}": t for t in todo}
     futures = [client.submit(run_task, t, keep, key=k, pure=False) for k, t in by_key.items()]
     pending: list[dict] = []
-    last = time.monotonic()
+    lock, stop = threading.Lock(), threading.Event()
+
+    def flush() -> None:
+        with lock:
+            batch = pending[:]
+            del pending[:]
+        table.append(batch)
+
+    def every() -> None:  # rows wait no longer than FLUSH_S, even behind one long task
+        while not stop.wait(FLUSH_S):
+            flush()
+
+    flusher = threading.Thread(target=every, name="pmke-sweep-flush", daemon=True)
+    flusher.start()
     try:
         for future, result in as_completed(futures, with_results=True, raise_errors=False):
             if future.status == "error":  # a task Dask itself gave up on (a worker died too often)
                 t = by_key[future.key]
                 result = {"task_id": t.task_id, "config": t.config, "planner": t.planner, "sample": t.sample,
                           **t.params, "status": "error", "message": error_text(future.exception())}
-            pending.append(result)
+            with lock:
+                pending.append(result)
             progress.update(result)
             yield result
-            if time.monotonic() - last >= FLUSH_S:
-                table.append(pending)
-                pending, last = [], time.monotonic()
     finally:
-        table.append(pending)  # what finished is kept, however the loop ends
+        stop.set()
+        flusher.join()
+        flush()  # what finished is kept, however the loop ends
         client.cancel(futures)
 
 
@@ -182,7 +197,7 @@ def _client(scheduler: str | None, workers: int | None) -> Iterator[Any]:
     if scheduler:
         try:
             client = Client(scheduler, timeout="10s")
-        except (OSError, TimeoutError) as exc:
+        except (OSError, TimeoutError, ValueError) as exc:  # ValueError: not an address
             raise SweepError(f"--scheduler {scheduler}: cannot reach the scheduler ({error_text(exc)})") from None
         try:
             yield client

@@ -35,11 +35,11 @@ from typing import Any
 
 import numpy as np
 
-from ..config import config_field
+from ..config import config_field, load_config
 from ..costs import COSTS
-from ..exceptions import ConfigError, SweepError, did_you_mean
-from ..planners import PLANNERS
-from ..schema import _coerce, plain
+from ..exceptions import ConfigError, PmkeError, SweepError, did_you_mean
+from ..planners import PLANNERS, TrackerSettings
+from ..schema import Field, _coerce, plain
 from ..yamlio import read_yaml
 from .family import Family, family_configs, parse_family
 
@@ -103,7 +103,9 @@ def load_sweep(path: str | Path) -> Sweep:
     if not path.is_file():
         raise SweepError(f"{path}: no such sweep file")
     try:
-        return sweep_from_dict(read_yaml(path), path.parent, path)
+        sweep = sweep_from_dict(read_yaml(path), path.parent, path)
+        sweep.tasks()  # a perturbation with nothing to perturb, before anything runs
+        return sweep
     except (SweepError, ConfigError) as exc:
         raise SweepError(f"{path}: {exc}") from None
 
@@ -128,11 +130,20 @@ def sweep_from_dict(raw: Any, base: Path | None = None, source: Path | None = No
     cost = raw.get("cost", "kinetic_energy")
     if cost not in COSTS:
         raise SweepError(f"cost: unknown cost '{cost}'{did_you_mean(cost, COSTS)}; known: {', '.join(COSTS)}")
+    if "grid" in raw and not raw["grid"]:
+        raise SweepError("grid: expected at least one dotted config key with its values")
     grid = _grid(raw.get("grid"))
     samples = _samples(raw.get("samples"))
     both = set(grid) & set((samples or {}).get("keys", {}))
     if both:
         raise SweepError(f"samples.keys.{sorted(both)[0]}: already in the grid; sweep a key one way")
+    for key in [*grid, *(samples or {}).get("keys", {})]:
+        owner = config_field(key)[1]
+        if owner is not None and owner not in planners:
+            raise SweepError(f"{key}: a setting of {owner}, which is not one of the sweep's planners")
+        if owner == baseline:  # the ratios need one baseline run per problem
+            raise SweepError(f"baseline: {baseline}'s own settings are swept ({key}); compare with a planner "
+                             "whose runs the sweep does not multiply")
     return Sweep(source, configs, planners, baseline, cost, grid, samples, family)
 
 
@@ -152,8 +163,14 @@ def _configs(raw: Any, base: Path) -> list[tuple[str, dict, str | None, str]]:
             if f.resolve() in seen:
                 continue
             seen.add(f.resolve())
-            ident = f"{f.resolve()}:{hashlib.sha1(f.read_bytes()).hexdigest()}"  # an edited file is a new config
-            out.append((f.stem, read_yaml(f), str(f.parent), ident))
+            raw = read_yaml(f)
+            try:
+                load_config(f)  # a run file, whole: not a sweep file, nothing out of reach
+            except PmkeError as exc:
+                raise SweepError(f"configs: {exc}") from None
+            # The content, not the place: a moved clone finds its rows, an edited value runs again.
+            ident = f"{f.stem}:{hashlib.sha1(json.dumps(raw, sort_keys=True).encode()).hexdigest()}"
+            out.append((f.stem, raw, str(f.parent), ident))
     names = [c[0] for c in out]
     if len(set(names)) < len(names):
         dup = next(n for n in names if names.count(n) > 1)
@@ -182,7 +199,7 @@ def _grid(raw: Any) -> dict[str, list]:
         fld = _field(f"grid.{key}", key)
         if not isinstance(values, list) or not values:
             raise SweepError(f"grid.{key}: expected a non-empty list of values")
-        grid[key] = [_value(f"grid.{key}[{i}]", fld.kind, v) for i, v in enumerate(values)]
+        grid[key] = [_value(f"grid.{key}[{i}]", fld, v) for i, v in enumerate(values)]
     return grid
 
 
@@ -211,14 +228,14 @@ def _samples(raw: Any) -> dict[str, Any] | None:
         (kind, arg), = dist.items()
         if kind == "uniform":
             ok = fld.kind in ("float", "int") and isinstance(arg, list) and len(arg) == 2
-            lo, hi = (_value(f"{where}.uniform", "float", a) for a in arg) if ok else (0, 0)
+            lo, hi = (_value(f"{where}.uniform", Field("float"), a) for a in arg) if ok else (0, 0)
             if not ok or not lo < hi:
                 raise SweepError(f"{where}.uniform: expected [low, high] with low < high, for a number key")
             arg = [lo, hi]
         elif kind == "choice":
             if not isinstance(arg, list) or not arg:
                 raise SweepError(f"{where}.choice: expected a non-empty list of values")
-            arg = [_value(f"{where}.choice[{i}]", fld.kind, v) for i, v in enumerate(arg)]
+            arg = [_value(f"{where}.choice[{i}]", fld, v) for i, v in enumerate(arg)]
         elif fld.kind != "floats" or not (isinstance(arg, (int, float)) and not isinstance(arg, bool) and arg > 0):
             raise SweepError(f"{where}.perturb: expected a size > 0, for a list-of-numbers key such as robot.q_init")
         out[key] = (kind, arg)
@@ -237,11 +254,18 @@ def _field(where: str, key: Any):
         raise SweepError(f"{where[: -len(key)]}{exc}") from None
 
 
-def _value(where: str, kind: str, v: Any) -> Any:
+def _value(where: str, fld: Any, v: Any) -> Any:
+    """A swept value checked as the config would check it: its kind, its choices, its own check."""
     try:
-        return _coerce(where, kind, v)
+        v = _coerce(where, fld.kind, v)
     except ConfigError as exc:
         raise SweepError(str(exc)) from None
+    if fld.choices and v not in fld.choices:
+        raise SweepError(f"{where}: '{v}' is not one of {', '.join(fld.choices)}{did_you_mean(v, fld.choices)}")
+    problem = fld.check(v) if fld.check else None
+    if problem:
+        raise SweepError(f"{where}: {problem}")
+    return v
 
 
 def _draw(samples: dict, i: int, raw: dict, name: str) -> dict[str, Any]:
@@ -251,6 +275,9 @@ def _draw(samples: dict, i: int, raw: dict, name: str) -> dict[str, Any]:
     for key, (kind, arg) in samples["keys"].items():
         if kind == "uniform":
             v = float(rng.uniform(*arg))
+            if key == "path.duration":  # a whole number of IK steps, as every run needs
+                dt = float((raw.get("planner") or {}).get("dt", TrackerSettings.dt))
+                v = round(round(v / dt) * dt, 9)
             out[key] = int(round(v)) if config_field(key)[0].kind == "int" else v
         elif kind == "choice":
             out[key] = arg[int(rng.integers(len(arg)))]

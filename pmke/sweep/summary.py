@@ -40,6 +40,7 @@ def with_ratios(rows: pd.DataFrame, keys: list[str], baseline: str, cost: str) -
 def swept_pairs(keys: list[str], planners: list[str]) -> list[tuple[str, str, str]]:
     """(planner, key a, key b) for every two swept keys that both change one planner's runs."""
     out = []
+    keys = [k for k in keys if config_field(k)[0].kind in ("float", "int", "bool", "str")]  # a list is no axis
     for a, b in itertools.combinations(keys, 2):
         owners = {config_field(a)[1], config_field(b)[1]} - {None}
         if len(owners) > 1:  # settings of two planners never vary together

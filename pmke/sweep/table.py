@@ -23,6 +23,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 from filelock import FileLock, Timeout
 
+from ..config import config_field
 from ..costs import COSTS
 from ..exceptions import SweepError
 
@@ -36,16 +37,14 @@ FIXED: list[tuple[str, pa.DataType]] = [
 ]
 
 
-def table_schema(params: dict[str, list[Any]]) -> pa.Schema:
-    """The fixed columns, then one per swept key, typed from every value it takes (nullable)."""
-    fields = [pa.field(n, t) for n, t in FIXED]
-    for key, values in params.items():
-        try:
-            kind = pa.array([v for v in values if v is not None]).type
-        except (pa.ArrowInvalid, pa.ArrowTypeError):
-            raise SweepError(f"{key}: its values are of different kinds; give one kind") from None
-        fields.append(pa.field(key, kind))
-    return pa.schema(fields)
+_KINDS = {"float": pa.float64(), "int": pa.int64(), "bool": pa.bool_(), "str": pa.string(),
+          "floats": pa.list_(pa.float64()), "strs": pa.list_(pa.string()), "points": pa.list_(pa.list_(pa.float64()))}
+
+
+def table_schema(keys: list[str]) -> pa.Schema:
+    """The fixed columns, then one per swept key, typed by the config field's kind (nullable: a key
+    that does not apply to a planner is empty in its rows)."""
+    return pa.schema([pa.field(n, t) for n, t in FIXED] + [pa.field(k, _KINDS[config_field(k)[0].kind]) for k in keys])
 
 
 class Table:
@@ -77,11 +76,12 @@ class Table:
 
     def _check_meta(self, meta: dict[str, Any]) -> None:
         path = self.out / "sweep.json"
-        columns = self.schema.names
-        if path.is_file():
+        columns = [f"{f.name}: {f.type}" for f in self.schema]
+        if path.is_file() and self.done_ids():  # an empty table takes any columns
             old = json.loads(path.read_text()).get("columns")
-            if old != columns:
-                raise SweepError(f"{self.out}: holds a sweep with other columns ({', '.join(old or [])[:120]}); "
+            if set(old or []) != set(columns):
+                diff = sorted(set(columns) ^ set(old or []))
+                raise SweepError(f"{self.out}: holds a table with other columns (differing: {', '.join(diff)}); "
                                  "use another --out")
         tmp = path.with_name(".sweep.json.tmp")
         tmp.write_text(json.dumps({"schema": SCHEMA, "columns": columns, **meta}, indent=2))

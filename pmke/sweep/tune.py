@@ -63,7 +63,8 @@ def tune(source: str | Path, out: str | Path, ranges: dict[str, list] | None = N
     refs = ["pmke_paper", *(["wpinv"] if _wpinv_minimises(cfgs[0], cost) else []),
             *(["global"] if with_global else [])]
     keys = [f"planner.pmke.{k}" for k in ranges]
-    sweep = dataclasses.replace(base, planners=["pmke", *refs], baseline="pmke", cost=cost, samples=None,
+    sweep = dataclasses.replace(base, source=path, planners=["pmke", *refs], baseline="pmke_paper", cost=cost,
+                                samples=None,
                                 grid={k: ranges[k.removeprefix("planner.pmke.")] for k in keys},
                                 combos=[{f"planner.pmke.{k}": v for k, v in c.items()} for c in combos])
     res = run_sweep(sweep, out, **run)
