@@ -110,3 +110,22 @@ def test_wpinv_refuses_a_cost_without_a_metric(monkeypatch):
     monkeypatch.setitem(costs.COSTS, "odd", Odd())
     with pytest.raises(SettingsError, match="no instantaneous weighting"):
         WPinvSettings(cost="odd")
+
+
+def test_the_task_comes_first_when_the_limits_leave_no_room_for_the_steering(paper_robot):
+    """A strong null-space step against a tight box: clamped as it is, it breaks J dq = e; the step
+    taken meets the task inside the box, the steering cut down until it fits (oracle: the residual)."""
+    q = np.array([0.3, 0.8, 0.6])
+    J = analytic_jacobian(q)
+    e = J @ np.array([0.004, -0.002, 0.003])
+    task = np.linalg.pinv(J) @ e
+    hi = 1.02 * np.abs(task) + 1e-6  # room for the task step and little else
+    lo = -hi
+    null = np.linalg.svd(J)[2][-1]
+    dq0 = 50 * hi.max() * null
+    tracker = Tracker(paper_robot, singular_threshold=1e-6)
+    steered = tracker._clamped(J, e, dq0, lo, hi)
+    assert np.max(np.abs(J @ steered - e)) > 1e-3 * np.max(np.abs(e))  # the old step left the path
+    dq, _, _ = tracker.solve(J, e, dq0, lo, hi)
+    np.testing.assert_allclose(J @ dq, e, rtol=0, atol=1e-6 * np.max(np.abs(e)))
+    assert np.all(dq <= hi + 1e-15) and np.all(dq >= lo - 1e-15)

@@ -49,6 +49,8 @@ from scipy.linalg import solve_triangular
 
 from ..model import ArmModel
 
+_TASK_SLACK = 1e-6  # relative task residual a clamped step may leave before the secondary step yields
+
 
 @dataclass
 class StepResult:
@@ -147,7 +149,15 @@ class Tracker:
             dq = self._weighted(J, e, dq0, W, damped)[0]
         if (dq <= hi).all() and (dq >= lo).all():  # the usual case: no joint at a limit
             return dq, smin, damped
-        return self._clamped(J, e, dq0, lo, hi, W), smin, damped
+        dq = self._clamped(J, e, dq0, lo, hi, W)
+        # Task first: where the limits leave no room for both, the secondary step is halved until
+        # the task holds again (or dropped), rather than the path left behind.
+        scale = 1.0
+        while dq0 is not None and scale > 1e-2 and np.max(np.abs(J @ dq - e)) > _TASK_SLACK * max(
+                np.max(np.abs(e)), 1e-9):
+            scale /= 2
+            dq = self._clamped(J, e, dq0 * scale if scale > 1e-2 else None, lo, hi, W)
+        return dq, smin, damped
 
     def _clamped(self, J: np.ndarray, e: np.ndarray, dq0: np.ndarray | None,
                  lo: np.ndarray, hi: np.ndarray, W: np.ndarray | None = None) -> np.ndarray:
