@@ -15,6 +15,7 @@ import sys
 import threading
 from pathlib import Path
 
+from .cliargs import positive_int
 from .costs import COSTS
 from .exceptions import PmkeError
 from .output import check_destination
@@ -106,16 +107,6 @@ def _cmd_inspect(args: argparse.Namespace) -> None:
     print(describe_robot(load_robot(args.robot, ee_frame=args.ee_frame, base=Path.cwd())))
 
 
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {value}")
-    return value
-
-
 class _Parser(argparse.ArgumentParser):
     """argparse with the project's error rule: one line on stderr, exit status 2."""
 
@@ -145,7 +136,7 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="time PMKE per window and per run, and GLOBAL, against LSV (not a test)")
     b.add_argument("config", nargs="*", help="YAML configs (default: the paper's sim 1)")
     b.add_argument("--global", dest="with_global", action="store_true", help="time one GLOBAL run too")
-    b.add_argument("--repeat", type=_positive_int, default=7, help="runs per planner; medians are reported")
+    b.add_argument("--repeat", type=positive_int, default=7, help="runs per planner; medians are reported")
     b.set_defaults(func=_cmd_bench)
 
     e = sub.add_parser("export", help="a planned motion as a controller trajectory (CSV, or JointTrajectory JSON)")

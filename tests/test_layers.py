@@ -23,7 +23,8 @@ LAYERS = [
     ["pmke.compare", "pmke.sweep"],  # many runs: a comparison, or a sweep on Dask
     ["pmke"],  # the package's public API
     ["viz"],  # reads results; never imported by the planning core
-    ["pmke.cli", "pmke.cli_sweep", "pmke.__main__", "viz.cli"],  # the command line composes planning and artifacts
+    # the command line composes planning and artifacts
+    ["pmke.cli", "pmke.cli_sweep", "pmke.cliargs", "pmke.__main__", "viz.cli"],
 ]
 
 

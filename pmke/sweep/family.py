@@ -30,6 +30,7 @@ import numpy as np
 from ..config import config_from_dict
 from ..exceptions import ConfigError, PmkeError, SweepError, did_you_mean
 from ..robot import TASK_ROWS, load_robot
+from ..schema import _is_number
 
 KEYS = ("robot", "task", "ee_frame", "count", "seed", "shapes", "size", "duration", "spread", "q_center", "planner")
 SHAPES = ("line", "circle")
@@ -74,16 +75,16 @@ def parse_family(raw: Any, base: Path) -> Family:
     robot["task"] = task
     if raw.get("ee_frame") is not None:
         robot["ee_frame"] = _typed("ee_frame", raw["ee_frame"], str)
-    count, seed = _whole("count", raw.get("count", 10), 1), _whole("seed", raw.get("seed", 0), 0)
+    count, seed = whole("family.count", raw.get("count", 10), 1), whole("family.seed", raw.get("seed", 0), 0)
     shapes = raw.get("shapes", list(SHAPES))
     if not isinstance(shapes, list) or not shapes or not set(shapes) <= set(SHAPES):
         raise SweepError(f"family.shapes: expected a non-empty list of {', '.join(SHAPES)}")
     size = raw.get("size", [0.05, 0.3])
-    if not (isinstance(size, list) and len(size) == 2 and all(_number(s) for s in size) and 0 < size[0] <= size[1]):
+    if not (isinstance(size, list) and len(size) == 2 and all(_is_number(s) for s in size) and 0 < size[0] <= size[1]):
         raise SweepError("family.size: expected [smallest, largest] in m, 0 < smallest <= largest")
     duration, spread = _positive("duration", raw.get("duration", 10.0)), _positive("spread", raw.get("spread", 0.4))
     centre = raw.get("q_center")
-    if centre is not None and not (isinstance(centre, list) and all(_number(c) for c in centre)):
+    if centre is not None and not (isinstance(centre, list) and all(_is_number(c) for c in centre)):
         raise SweepError("family.q_center: expected a list of joint values")
     planner = raw.get("planner") or {}
     if not isinstance(planner, dict):
@@ -143,23 +144,20 @@ def _draw(family: Family, rng: np.random.Generator, q0: np.ndarray) -> dict[str,
             "planner": json.loads(json.dumps(family.planner))}
 
 
-def _number(v: Any) -> bool:
-    return isinstance(v, (int, float)) and not isinstance(v, bool)
-
-
 def _typed(key: str, v: Any, kind: type) -> Any:
     if not isinstance(v, kind):
         raise SweepError(f"family.{key}: expected a {kind.__name__}, got {v!r}")
     return v
 
 
-def _whole(key: str, v: Any, least: int) -> int:
+def whole(where: str, v: Any, least: int) -> int:
+    """``v`` if it is a whole number >= ``least``, else a SweepError naming ``where``."""
     if not (isinstance(v, int) and not isinstance(v, bool) and v >= least):
-        raise SweepError(f"family.{key}: expected a whole number >= {least}, got {v!r}")
+        raise SweepError(f"{where}: expected a whole number >= {least}, got {v!r}")
     return v
 
 
 def _positive(key: str, v: Any) -> float:
-    if not (_number(v) and v > 0):
+    if not (_is_number(v) and v > 0):
         raise SweepError(f"family.{key}: expected a number > 0, got {v!r}")
     return float(v)

@@ -73,16 +73,13 @@ class SweepRun:
 
     @property
     def meta(self) -> dict[str, Any]:
-        """What the summary and figures need: the sweep file, task count, swept keys, baseline and cost."""
-        s = self.sweep
-        return {"sweep": str(s.source) if s.source else None, "tasks": self.tasks, "keys": s.keys,
-                "baseline": s.baseline, "cost": s.cost}
+        """What the summary and figures need (:meth:`Sweep.meta`)."""
+        return self.sweep.meta(self.tasks)
 
 
 def run_task(task: Task, keep: str | None = None) -> dict[str, Any]:
     """Plan one task (on a worker); a row of the table, an ``error`` row if anything raises."""
-    row: dict[str, Any] = {"task_id": task.task_id, "config": task.config, "planner": task.planner,
-                           "sample": task.sample, **task.params}
+    row = _task_columns(task)
     start = time.perf_counter()
     try:
         res = plan(_config(task), task.planner)
@@ -94,6 +91,12 @@ def run_task(task: Task, keep: str | None = None) -> dict[str, Any]:
     return {**row, "status": res.status, "message": res.status_reason, "wall_time": res.wall_time,
             "max_tracking_error": m["max_tracking_error"], "max_limit_violation": m["max_limit_violation"],
             "singular": bool(res.motion.singular), **{f"cost.{k}": v for k, v in m["costs"].items()}}
+
+
+def _task_columns(task: Task) -> dict[str, Any]:
+    """The columns that say which task a row is: its id, config, planner, sample and swept values."""
+    return {"task_id": task.task_id, "config": task.config, "planner": task.planner, "sample": task.sample,
+            **task.params}
 
 
 def error_text(exc: BaseException) -> str:
@@ -138,7 +141,7 @@ def run_sweep(sweep: Sweep | str | Path, out: str | Path, *, scheduler: str | No
     ran = errors = 0
     # The cluster first: a scheduler that cannot be reached is refused before DIR exists.
     with _client(scheduler, workers) if todo else nullcontext() as client:
-        with table.writing(SweepRun(Path(out), len(tasks), 0, 0, 0, None, sweep).meta):
+        with table.writing(sweep.meta(len(tasks))):
             done = table.done_ids()  # again, under the lock
             todo = [t for t in todo if t.task_id not in done]
             progress.start(len(tasks), len(tasks) - len(todo), _dashboard(client) if todo else None)
@@ -176,9 +179,8 @@ def _rows(client: Any, todo: list[Task], keep: str | None, table: Table, progres
     try:
         for future, result in as_completed(futures, with_results=True, raise_errors=False):
             if future.status == "error":  # a task Dask itself gave up on (a worker died too often)
-                t = by_key[future.key]
-                result = {"task_id": t.task_id, "config": t.config, "planner": t.planner, "sample": t.sample,
-                          **t.params, "status": "error", "message": error_text(future.exception())}
+                result = {**_task_columns(by_key[future.key]), "status": "error",
+                          "message": error_text(future.exception())}
             with lock:
                 pending.append(result)
             progress.update(result)

@@ -41,7 +41,7 @@ from ..exceptions import ConfigError, PmkeError, SweepError, did_you_mean
 from ..planners import PLANNERS, TrackerSettings
 from ..schema import Field, _coerce, plain
 from ..yamlio import read_yaml
-from .family import Family, family_configs, parse_family
+from .family import Family, family_configs, parse_family, whole
 
 TOP_KEYS = ("configs", "planners", "baseline", "cost", "grid", "samples", "family")
 DISTRIBUTIONS = ("uniform", "choice", "perturb")
@@ -73,6 +73,12 @@ class Sweep:
     samples: dict[str, Any] | None
     family: Family | None = None
     combos: list[dict[str, Any]] | None = None  # the grid's value combinations, if not all of them
+
+    def meta(self, tasks: int) -> dict[str, Any]:
+        """What the table, the summary and the figures record of the sweep: file, task count, keys,
+        baseline and cost."""
+        return {"sweep": str(self.source) if self.source else None, "tasks": tasks, "keys": self.keys,
+                "baseline": self.baseline, "cost": self.cost}
 
     @property
     def keys(self) -> list[str]:
@@ -209,12 +215,7 @@ def _samples(raw: Any) -> dict[str, Any] | None:
     if not isinstance(raw, dict) or set(raw) - {"count", "seed", "keys"}:
         extra = sorted(set(raw) - {"count", "seed", "keys"}) if isinstance(raw, dict) else []
         raise SweepError(f"samples{'.' + extra[0] if extra else ''}: samples has count, seed and keys")
-    count = raw.get("count")
-    if not (isinstance(count, int) and not isinstance(count, bool) and count >= 1):
-        raise SweepError(f"samples.count: expected a whole number >= 1, got {count!r}")
-    seed = raw.get("seed", 0)
-    if not (isinstance(seed, int) and not isinstance(seed, bool) and seed >= 0):
-        raise SweepError(f"samples.seed: expected a whole number >= 0, got {seed!r}")
+    count, seed = whole("samples.count", raw.get("count"), 1), whole("samples.seed", raw.get("seed", 0), 0)
     keys = raw.get("keys")
     if not isinstance(keys, dict) or not keys:
         raise SweepError("samples.keys: expected a mapping of dotted config keys to distributions")
