@@ -39,15 +39,7 @@ def test_global_is_at_or_below_every_planner_in_the_chosen_cost(name):
         assert r.metrics["costs"]["kinetic_energy"] == r.metrics["kinetic_energy_integral"]
 
 
-# PMKE's window models the torques from samples dT = 1 s apart: on sim 1 (no gravity, small
-# accelerations) that model is too coarse to beat LSV; on the Panda its steering toward
-# low-gravity postures builds up speed the IK step's acceleration limits cannot brake (docs/costs.md).
-PMKE_MISSES = {"sim1_torque": "the window's 1 s samples see the accelerations too coarsely",
-               "panda_line_torque": "the steering's speed outruns the acceleration limits: 22 um off the path"}
-
-
-@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.xfail(reason=PMKE_MISSES[n], strict=True))
-                                  if n in PMKE_MISSES else n for n in CONFIGS])
+@pytest.mark.parametrize("name", CONFIGS)
 def test_pmke_spends_less_than_lsv_in_the_chosen_cost(name):
     cost, results = _results(name)
     assert results["pmke"].ok, results["pmke"].status_reason

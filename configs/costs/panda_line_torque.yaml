@@ -16,4 +16,4 @@ planner:
   name: global
   dt: 0.01
   pmke: {cost: torque}                # the window minimises it too
-  global: {cost: torque}
+  global: {cost: torque, time_limit: 150}   # 40-60 s here: 200-iteration polishes on 1000 steps

@@ -41,6 +41,7 @@ from .trajopt import PathProblem
 from .wpinv import WeightedPinv
 
 _SAME_ENERGY = 0.02  # relative: coarse optima this close in cost may still be different finalists
+FINE_WINDOW = {"prediction_step": 0.5, "horizon": 6}  # s, samples: the second PMKE start of a cost of the torques
 
 
 def _different(Q: np.ndarray, Qb: np.ndarray) -> bool:
@@ -101,11 +102,11 @@ class _Run:
         tracker = Tracker(self.robot, cfg.singular_threshold, cfg.corrections, dt=cfg.dt)
         return run_tracking(self.robot, self.path, self.q_init, cfg.dt, tracker, secondary, deadline).q
 
-    def _pmke_settings(self) -> PMKESettings:
-        """PMKE at its defaults, with GLOBAL's IK step and cost: the PMKE start."""
+    def _pmke_settings(self, **finer: float) -> PMKESettings:
+        """PMKE at its defaults (or ``finer`` ones), with GLOBAL's IK step and cost: a PMKE start."""
         cfg = self.cfg
         return PMKESettings(dt=cfg.dt, singular_threshold=cfg.singular_threshold, corrections=cfg.corrections,
-                            cost=cfg.cost)
+                            cost=cfg.cost, **finer)
 
     def _drift(self, target: np.ndarray) -> Callable:
         """Null-space drift toward ``target`` with time constant T/3: a differently shaped start."""
@@ -124,6 +125,12 @@ class _Run:
         # The near-optimal starts first: their optima let the later starts be abandoned early.
         out = [("pmke", lambda: pmke.plan(robot, self.path, self.q_init).q)]
         metric = isinstance(self.cost, VelocityMetricCost)
+        if not metric and self.path.duration >= 2 * FINE_WINDOW["prediction_step"] * FINE_WINDOW["horizon"]:
+            # a cost of the torques has basins the default window misses (docs/costs.md): a finer window
+            # first, so that the default window's start, when it is far above, is abandoned early
+            fine = PMKE(self._pmke_settings(**FINE_WINDOW))
+            fine.deadline = self.until
+            out.insert(0, ("pmke_fine", lambda: fine.plan(robot, self.path, self.q_init).q))
         if metric:
             wpinv = WeightedPinv(WPinvSettings(dt=cfg.dt, singular_threshold=cfg.singular_threshold,
                                                corrections=cfg.corrections, cost=cfg.cost))

@@ -10,7 +10,10 @@ On samples q_0..q_N with steps h_k (s), d_k = difference(q_k, q_{k+1}):
   the optimum start and end at rest.
 
 Each excursion past a margin just inside a limit (``MARGIN``: rad or m for
-positions, a fraction for speeds and accelerations) is measured in rad (or m) and
+positions, a fraction for speeds; ``ACCEL_MARGIN``, a fraction, for accelerations,
+wider because the exterior penalty's optimum sits past its margin by gradient over
+weight, and a coarse optimum put on the fine grid starts far outside an active
+acceleration limit) is measured in rad (or m) and
 costs ``w/2 excess^2``. Position and speed terms couple at most two samples, the
 acceleration terms three, so the Gauss-Newton Hessian of the penalty is block
 pentadiagonal: diagonal blocks, ``B_k = d2P/dq_{k+1}dq_k`` and ``B2_k = d2P/dq_{k+2}dq_k``.
@@ -21,6 +24,7 @@ from __future__ import annotations
 import numpy as np
 
 MARGIN = 1e-3
+ACCEL_MARGIN = 1e-2
 
 
 class LimitPenalty:
@@ -53,7 +57,7 @@ class LimitPenalty:
             d = self.steps(Q)
             step = np.maximum(np.abs(d) - (1 - MARGIN) * self.vmax * self.h[:, None], 0.0) * np.sign(d)
             r = self.accel_residuals(Q)
-            acc = np.maximum(np.abs(r) - (1 - MARGIN) * self.amax * self.hb[:, None] ** 2, 0.0) * np.sign(r)
+            acc = np.maximum(np.abs(r) - (1 - ACCEL_MARGIN) * self.amax * self.hb[:, None] ** 2, 0.0) * np.sign(r)
         return np.nan_to_num(pos), np.nan_to_num(step), np.nan_to_num(acc)
 
     def value(self, Q: np.ndarray) -> float:

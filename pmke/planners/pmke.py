@@ -120,7 +120,7 @@ class _Predictor:
         a0 = (qd_hist[-1] - qd_hist[-2]) / cfg.dt if len(qd_hist) > 1 else np.zeros(robot.nv)
         times = self._window_times(t0)
         targets = self.path.sample(times[1:])[0]
-        problem = WindowProblem(robot, q, targets, np.diff(times), cfg.cost, v0)
+        problem = WindowProblem(robot, q, targets, np.diff(times), cfg.cost, v0, a0, cfg.torque_window)
         res = self._solve(problem, self._warm_start(q, times[1:], targets))
         feasible = np.all(np.isfinite(res.x)) and np.max(np.abs(problem.constraints(res.x))) < 1e-6
         if res.success and feasible:

@@ -148,6 +148,10 @@ class PMKESettings(TrackerSettings):
     solver: str = setting("newton", "", "window solver: newton (structured SQP) or slsqp (scipy)",
                           _one_of("newton", "slsqp"))
     max_iterations: int = setting(200, "", "iteration cap per window optimisation", _at_least(1))
+    torque_window: str = setting(
+        "spline", "", "a cost of the torques in the window: on the prediction spline the tracker follows "
+        "(spline) or on the samples' second differences (samples, the first version)",
+        _one_of("spline", "samples"))
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -179,7 +183,15 @@ class GlobalSettings(TrackerSettings):
                              _positive)
     coarse_factor: int = setting(5, "", "the coarse polishing grid keeps every k-th IK sample", _at_least(1))
     random_starts: int = setting(4, "", "random null-space drift starts", _at_least(0))
-    polish_iterations: int = setting(60, "", "Newton iteration cap per polish", _at_least(1))
+    polish_iterations: int | None = setting(
+        None, "", "Newton iteration cap per polish (by cost: 60 for a velocity metric, 200 for a cost of the "
+        "torques, whose Gauss-Newton steps converge more slowly)", _optional(_at_least(1)))
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.polish_iterations is None:
+            metric = isinstance(COSTS[self.cost], VelocityMetricCost)
+            object.__setattr__(self, "polish_iterations", 60 if metric else 200)
 
 
 def settings_fields(cls: type[TrackerSettings]) -> list[dataclasses.Field]:

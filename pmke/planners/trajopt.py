@@ -41,6 +41,7 @@ from .penalty import LimitPenalty
 
 _FD = 1e-6  # finite-difference step for second derivatives, rad
 _PENALTY = 100.0  # limit penalty weight in units of the stiffness (cost curvature)/dt of one step
+_CLEANUP, _CLEANUPS = 10, 2  # iterations and raises left for a motion at the cap still outside a limit
 _RAISES = 3  # times the penalty is raised a hundredfold when a polished motion still breaks a limit
 
 
@@ -152,13 +153,16 @@ class PathProblem:
         A motion left outside a limit gets the penalty raised (see the module docstring).
         """
         self.limits.weight = _PENALTY * self.cost.stiffness(self.model, Q[0], float(np.mean(self.dts)))
-        total = 0
+        total, cleanups = 0, 0
         for _ in range(_RAISES + 1):
-            res = self._polish(Q, max_iter - total, deadline, report, tol, abandon)
+            # past the cap, a motion still outside a limit gets _CLEANUP more iterations a raise
+            budget = max_iter - total if total < max_iter else _CLEANUP
+            cleanups += total >= max_iter
+            res = self._polish(Q, budget, deadline, report, tol, abandon)
             total += res.iterations
             Q = res.Q
             if self.violation(Q) <= 1e-9 or res.message == "time limit" or res.message.startswith("abandoned") \
-                    or total >= max_iter:
+                    or cleanups >= _CLEANUPS:
                 break
             self.limits.weight *= 100.0
         if self.violation(Q) > 1e-9:

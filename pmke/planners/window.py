@@ -8,9 +8,13 @@ the velocity constant between samples, by the midpoint rule
     E = sum_k 1/2 dq_k^T M(qm_k) dq_k / dT,   dq_k = difference(q_{k-1}, q_k),
 
 with M at the midpoint qm_k (second-order accurate; the paper writes M_i(q_i)),
-J s. A cost of the torques (:mod:`pmke.costs.dynamic`) is summed over the samples
-instead, the arm's speed at t0 before the first and the last sample left out (the
-motion goes on past the window). Constraints: the end effector on the reference at every sample,
+J s. A cost of the torques (:mod:`pmke.costs.dynamic`) is integrated on the
+prediction spline the tracker will follow (:mod:`~pmke.planners.splinecost`: its
+torques at Gauss points, the spline's speed ``v0`` and acceleration ``a0`` at t0
+the arm's), since second differences of samples dT apart see the accelerations
+far too coarsely (docs/costs.md); ``torque_model: samples`` keeps that first
+version (summed over the samples, the arm's speed at t0 before the first and the
+last sample left out). Constraints: the end effector on the reference at every sample,
 ``x_ref(t0 + k dT) - x(q_k) = 0``. Derivatives are analytic: the cost's own
 (dM/dq through Pinocchio's RNEA derivatives), constraint Jacobians from the task
 Jacobian (with ``Jlog3`` for orientation rows).
@@ -23,6 +27,7 @@ import pinocchio as pin
 
 from ..costs import Cost, TorqueCost, get_cost, sample_terms, stage_derivatives
 from ..model import ArmModel
+from .splinecost import spline_terms
 
 MIDPOINT = 0.5
 
@@ -37,11 +42,18 @@ class WindowProblem:
         prediction_step: dT, s; or the h spans between consecutive samples (a window
             shortened to the end of the path has a shorter last span).
         cost: the cost minimised (a name or a :class:`~pmke.costs.Cost`).
+        v0, a0: the arm's speed (rad/s) and acceleration (rad/s^2) at t0 (default rest).
+        torque_model: ``spline`` or ``samples``, for a cost of the torques (see the module docstring).
     """
 
     def __init__(self, robot: ArmModel, q0: np.ndarray, targets: np.ndarray, prediction_step: float | np.ndarray,
-                 cost: Cost | str = "kinetic_energy", v0: np.ndarray | None = None) -> None:
+                 cost: Cost | str = "kinetic_energy", v0: np.ndarray | None = None,
+                 a0: np.ndarray | None = None, torque_model: str = "spline") -> None:
         self.robot, self.cost = robot, get_cost(cost)
+        # a cost of the torques: on the prediction spline (speed v0 and acceleration a0 at t0,
+        # rest at the end) or on the samples' differences (the first version, docs/costs.md)
+        self.spline = isinstance(self.cost, TorqueCost) and torque_model == "spline"
+        self.a0 = np.zeros(robot.nv) if a0 is None else np.asarray(a0, float)
         # a cost of the torques needs the arm's speed at t0 (rad/s); the window's last sample has no term
         self.ends = {"v_before": np.zeros(robot.nv) if v0 is None else np.asarray(v0, float), "last": False}
         self.q0, self.targets = np.asarray(q0, float), np.atleast_2d(targets)
@@ -63,6 +75,10 @@ class WindowProblem:
     def objective(self, z: np.ndarray) -> tuple[float, np.ndarray]:
         """Scaled window cost and its gradient with respect to z."""
         Q = self.configurations(z)
+        if self.spline:
+            total, grad, _ = spline_terms(self.cost, self.robot, Q, self.spans, self.ends["v_before"], self.a0,
+                                          hessian=False)
+            return total * self.scale, grad[1:].ravel() * self.scale
         if isinstance(self.cost, TorqueCost):
             total, grad, *_ = sample_terms(self.cost, self.robot, Q, self.spans, hessian=False, **self.ends)
             return total * self.scale, grad[1:].ravel() * self.scale

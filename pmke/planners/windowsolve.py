@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..costs import TorqueCost, sample_terms, stage_derivatives
+from .splinecost import spline_terms
 from .window import MIDPOINT, WindowProblem
 
 
@@ -58,6 +59,12 @@ class _Point:
         self.Hl = np.zeros((h, n, n))  # Hl[k] = d2E / dq_{k+1} dq_k
         self.H2 = np.zeros((max(h - 1, 0), n, n))  # H2[k] = d2E / dq_{k+2} dq_k (costs of the torques)
         self.E = 0.0
+        self.Hfull = None  # a dense Hessian of the unknowns, (h n, h n), in place of the blocks
+        if p.spline:
+            self.E, g, H = spline_terms(p.cost, p.robot, Q, p.spans, p.ends["v_before"], p.a0)
+            self.g[:] = g
+            self.Hfull = H[n:, n:]
+            return
         if isinstance(p.cost, TorqueCost):  # three samples per term; Gauss-Newton blocks
             self.E, self.g, self.Hd, self.Hl, self.H2 = sample_terms(p.cost, p.robot, Q, p.spans, **p.ends)
             return
@@ -101,6 +108,8 @@ def _assemble(problem: WindowProblem, pt: _Point):
         if k > 1:
             H[rows, (k - 2) * n:(k - 1) * n] = pt.H2[k - 1]
             H[(k - 2) * n:(k - 1) * n, rows] = pt.H2[k - 1].T
+    if pt.Hfull is not None:
+        H = pt.Hfull.copy()
     return R, Zf, H, C, svds
 
 
