@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from .basesection import base_echo, base_section, free_base
 from .costs import COSTS
 from .exceptions import ConfigError, PmkeError, SettingsError, did_you_mean
 from .motors import motors_from_section
@@ -167,6 +168,11 @@ def config_from_dict(raw: Any, base: Path | None = None, source: Path | None = N
     if isinstance(robot_raw, dict) and isinstance(robot_raw.get("max_acceleration"), (int, float)) \
             and not isinstance(robot_raw.get("max_acceleration"), bool):  # one number for every joint
         robot_raw = dict(robot_raw, max_acceleration=[robot_raw["max_acceleration"]])
+    if isinstance(robot_raw, dict) and "base" in robot_raw:
+        robot_raw = dict(robot_raw)
+        bsec = base_section(robot_raw.pop("base"))
+    else:
+        bsec = None
     rsec = validate_section("robot", robot_raw, ROBOT_FIELDS)
     psec = validate_section("path", raw.get("path"), PATH_FIELDS)
     if psec["type"] == "samples":
@@ -180,6 +186,9 @@ def config_from_dict(raw: Any, base: Path | None = None, source: Path | None = N
     robot = _robot(rsec, base)
     set_dynamics(robot, rsec, raw.get("motors"))
     q_init = _q_init(rsec, robot)
+    if bsec is not None:
+        robot = free_base(bsec, robot, rsec["gravity"])
+        robot.start(q_init)
     check_model(robot, q_init)
     path = sampled_path(psec, robot, q_init) if psec["type"] == "samples" else _path(psec, robot, q_init)
     cfg = Config(robot, path, q_init, name, dt, {}, source, sections)
@@ -297,7 +306,7 @@ def _robot_echo(sec: dict, robot: Robot, q_init: np.ndarray) -> dict[str, Any]:
     source = {"urdf": sec["urdf"]} if sec["urdf"] is not None else {"name": sec["name"]}
     return {**source, "ee_frame": robot.ee_frame, "task": robot.task, "q_init": q_init.tolist(),
             "locked_joints": list(robot.locked_joints), "max_acceleration": robot.acceleration_limit.tolist(),
-            "gravity": robot.gravity.tolist(),
+            "gravity": robot.gravity.tolist(), "base": base_echo(robot),
             **({"torque_weights": robot.torque_weights.tolist()} if robot.torque_weights is not None else {})}
 
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from .basemetrics import base_metrics
 from .costs import COSTS, integral, rates
 from .model import ArmModel
 from .motion import Motion
@@ -36,7 +37,8 @@ def cost_integrals(model: ArmModel, motion: Motion, known: dict[str, float] | No
     """The integral of every registered cost along the motion, in each cost's unit (``known`` ones reused)."""
     known = known or {}
     dts = np.full(len(motion.t) - 1, motion.dt)
-    return {name: known[name] if name in known else integral(c, model, motion.q, dts) for name, c in COSTS.items()}
+    return {name: known[name] if name in known else integral(c, model, motion.q, dts) for name, c in COSTS.items()
+            if c.available(model)}
 
 
 def tracking_errors(model: ArmModel, motion: Motion) -> np.ndarray:
@@ -68,6 +70,7 @@ def summary(model: ArmModel, motion: Motion, s: dict[str, np.ndarray]) -> dict:
         "spectral_radius_min_time": float(motion.t[int(np.argmin(rad))]),
         "spectral_radius_max": float(np.max(rad)),
         "max_limit_violation": limit_violation(model, motion),
+        **base_metrics(model, motion),
     }
 
 

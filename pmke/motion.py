@@ -40,6 +40,8 @@ class Motion:
     singular_time: float | None = None
     diagnostics: dict = field(default_factory=dict)
     trouble: list[tuple[str, str]] = field(default_factory=list)
+    base: np.ndarray | None = None  # a free base's pose at every sample (Pinocchio's root configuration)
+    base_velocity: np.ndarray | None = None  # its twist in its own frame, (N+1, nb): G(q_i) qd_i
 
     @property
     def dt(self) -> float:

@@ -68,7 +68,9 @@ class Result:
 
     def arrays(self) -> dict[str, np.ndarray]:
         m = self.motion
-        return {"t": m.t, "q": m.q, "qd": m.qd, "x": m.x, "x_ref": m.x_ref, "sigma_min": m.sigma_min, **self.series}
+        base = {} if m.base is None else {"base": m.base, "base_velocity": m.base_velocity}
+        return {"t": m.t, "q": m.q, "qd": m.qd, "x": m.x, "x_ref": m.x_ref, "sigma_min": m.sigma_min, **base,
+                **self.series}
 
     def save(self, out: str | Path) -> Path:
         """Write ``result.json`` and ``motion.npz`` into ``out`` (created or replaced)."""

@@ -25,10 +25,12 @@ then accepted as ``cost:`` by the optimising planners and reported in every
 """
 
 from .base import COSTS, Cost, RateDerivatives, UnknownCost, VelocityMetricCost, get_cost, register
+from .combined import WeightedSum
 from .dynamic import Electrical, Torque, TorqueCost, sample_integral, sample_rates, sample_terms
 from .stages import StageDerivatives, integral, rates, stage, stage_derivatives, stage_derivatives_rows
-from .velocity import JointSpeed, KineticEnergy
+from .velocity import BaseRate, JointSpeed, KineticEnergy
 
-__all__ = ["COSTS", "Cost", "Electrical", "JointSpeed", "KineticEnergy", "RateDerivatives", "StageDerivatives",
-           "Torque", "TorqueCost", "UnknownCost", "VelocityMetricCost", "get_cost", "integral", "rates", "register",
-           "sample_integral", "sample_rates", "sample_terms", "stage", "stage_derivatives", "stage_derivatives_rows"]
+__all__ = ["BaseRate", "COSTS", "Cost", "Electrical", "JointSpeed", "KineticEnergy", "RateDerivatives",
+           "StageDerivatives", "Torque", "TorqueCost", "UnknownCost", "VelocityMetricCost", "WeightedSum", "get_cost",
+           "integral", "rates", "register", "sample_integral", "sample_rates", "sample_terms", "stage",
+           "stage_derivatives", "stage_derivatives_rows"]

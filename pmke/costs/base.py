@@ -50,6 +50,10 @@ class Cost(ABC):
         Hessian for solvers that iterate anyway, saving its finite differences).
         """
 
+    def available(self, model: ArmModel) -> bool:
+        """Whether this cost can be evaluated on ``model`` (a cost of the torques needs a fixed base)."""
+        return True
+
     def derivatives_rows(self, model: ArmModel, P: np.ndarray, V: np.ndarray) -> RateDerivatives:
         """:meth:`derivatives` with the Hessian at every row of ``P``, ``V`` (K, n): fields stacked on a first axis."""
         rows = [self.derivatives(model, p, v, hessian=True) for p, v in zip(P, V, strict=True)]
@@ -138,6 +142,10 @@ def get_cost(name: str | Cost) -> Cost:
     """The registered cost called ``name`` (a :class:`Cost` is returned as it is)."""
     if isinstance(name, Cost):
         return name
+    if "+" in name or "*" in name:
+        from .combined import weighted_sum  # it imports this module's registry
+
+        return weighted_sum(name)
     if name not in COSTS:
         raise UnknownCost(f"unknown cost '{name}'{did_you_mean(name, COSTS)}; known: {', '.join(COSTS)}")
     return COSTS[name]

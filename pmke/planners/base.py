@@ -21,6 +21,7 @@ import numpy as np
 
 from ..costs import VelocityMetricCost
 from ..exceptions import PlannerError
+from ..floating import is_floating
 from ..model import ArmModel, redundancy
 from ..motion import Motion
 from ..paths import TimedPath
@@ -103,6 +104,11 @@ def run_tracking(
     sigma = np.empty(n_steps + 1)
     x = np.empty_like(x_ref)
     q[0] = q_init
+    floating = is_floating(model)
+    if floating:  # a free base: integrated along the motion, step by step
+        model.start(q_init)
+        base = np.empty((n_steps + 1, model.nqb))
+        base[0] = model.base_at(q_init)
     singular_time = None
     for i in range(n_steps):
         if deadline is not None and i % _CHECK_EVERY == 0 and time.perf_counter() > deadline:
@@ -112,9 +118,15 @@ def run_tracking(
         r = tracker.step(q[i], x_ref[i + 1], dq0, qd[i - 1] * dt if i else np.zeros(model.nv), n_steps - i)
         q[i + 1], x[i], sigma[i] = r.q, r.x, r.sigma_min
         qd[i] = model.difference(q[i], r.q) / dt
+        if floating:
+            base[i + 1] = model.advance(r.q)
         if r.damped and singular_time is None:
             singular_time = float(t[i])
     placement, J_end = model.kinematics(q[-1])
     sigma[-1] = np.linalg.svd(J_end, compute_uv=False)[-1]
     x[-1] = model.task_vector(placement)
-    return Motion(t, q, qd, x, x_ref, sigma, singular_time is not None, singular_time)
+    motion = Motion(t, q, qd, x, x_ref, sigma, singular_time is not None, singular_time)
+    if floating:
+        motion.base = base
+        motion.base_velocity = np.array([model.base_velocity_map(qi) @ v for qi, v in zip(q, qd, strict=True)])
+    return motion

@@ -30,6 +30,7 @@ from scipy.interpolate import CubicSpline, PchipInterpolator
 
 from ..costs import VelocityMetricCost, get_cost
 from ..exceptions import PlannerError
+from ..floating import is_floating
 from ..model import ArmModel, redundancy
 from ..motion import Motion
 from ..paths import TimedPath
@@ -58,6 +59,13 @@ class GlobalOptimum(Planner):
     name = "global"
     Settings = GlobalSettings
     needs_redundancy = True
+
+    @classmethod
+    def supports(cls, model: ArmModel) -> str | None:
+        if is_floating(model):  # its path problem puts each sample on the path alone; a free base couples them
+            return (f"planner {cls.name}: a free-floating base is not supported yet (its base pose depends on "
+                    f"the whole motion); use lsv, wpinv or pmke")
+        return super().supports(model)
 
     def _plan(self, model: ArmModel, path: TimedPath, q_init: np.ndarray) -> Motion:
         return _Run(self.settings, model, path, q_init, self.progress).solve()

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from ..costs import COSTS, VelocityMetricCost
+from ..costs import COSTS, UnknownCost, VelocityMetricCost, get_cost
 from ..exceptions import SettingsError
 
 MAX_HORIZON = 50  # window NLP size grows as h^2 n; beyond this a typo, not a plan
@@ -34,12 +34,20 @@ def _between(lo: int, hi: int):
 
 
 def _known_cost(v: str) -> str | None:
-    return None if v in COSTS else f"'{v}' is not one of {', '.join(COSTS)}"
+    if v in COSTS:
+        return None
+    if "+" in v or "*" in v:  # a weighted sum of costs of the velocities
+        try:
+            get_cost(v)
+        except UnknownCost as exc:
+            return str(exc)
+        return None
+    return f"'{v}' is not one of {', '.join(COSTS)} (or a weighted sum, e.g. kinetic_energy + 10 * base_rate)"
 
 
 def _metric_cost(v: str) -> str | None:
     known = _known_cost(v)
-    if known or isinstance(COSTS[v], VelocityMetricCost):
+    if known or isinstance(get_cost(v), VelocityMetricCost):
         return known
     metric = [k for k, c in COSTS.items() if isinstance(c, VelocityMetricCost)]
     return f"'{v}' has no instantaneous weighting (its rate is not 1/2 qd'W(q)qd); wpinv takes {', '.join(metric)}"
@@ -190,7 +198,7 @@ class GlobalSettings(TrackerSettings):
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.polish_iterations is None:
-            metric = isinstance(COSTS[self.cost], VelocityMetricCost)
+            metric = isinstance(get_cost(self.cost), VelocityMetricCost)
             object.__setattr__(self, "polish_iterations", 60 if metric else 200)
 
 

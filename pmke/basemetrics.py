@@ -1,0 +1,92 @@
+"""What the arm does to its base: reactions on a fixed mount, the motion of a free one.
+
+- **Fixed base**: the wrench the arm applies to its mount, from Pinocchio's RNEA on the arm
+  put on a free-flyer held still (``v_b = a_b = 0``): the base rows of the generalized
+  force are the wrench the mount must give (N, N m, base frame, the robot's gravity
+  included); the arm puts the opposite on the mount. Reported: peak force and torque
+  (norms) and their impulses (integrals of the norms, N s and N m s), the accelerations
+  the motion's own (:func:`pmke.validate.accelerations`).
+- **Free base** (:class:`pmke.floating.FloatingArm`): the base's displacement (m) and
+  attitude change (rad) from t = 0 to the end, the largest attitude excursion on the way,
+  the peak angular rate (rad/s), and ``max_momentum_deviation``: the largest norm of the
+  system's momentum (Pinocchio's centroidal momentum at each sample, the base's twist the
+  planner's) relative to the largest momentum the joints' motion imparts on the base
+  (``|H_bm qd|``), which is what a fixed base would have to absorb.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from .floating import FloatingArm
+from .model import ArmModel
+from .motion import Motion
+from .validate import accelerations
+
+_MOUNTS: dict[int, tuple[pin.Model, pin.Data]] = {}
+
+
+def _mount(robot: ArmModel) -> tuple[pin.Model, pin.Data]:
+    """The arm on a free-flyer root (the mount), with the robot's gravity; built once per robot."""
+    key = id(robot)
+    if key not in _MOUNTS:
+        base = pin.Model()
+        jid = base.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "mount")
+        fid = base.addFrame(pin.Frame("mount", jid, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+        model = pin.appendModel(base, robot.model, fid, pin.SE3.Identity())
+        model.gravity = pin.Motion(np.asarray(robot.gravity, float), np.zeros(3))
+        _MOUNTS[key] = (model, model.createData())
+    return _MOUNTS[key]
+
+
+def mount_wrenches(robot: ArmModel, motion: Motion) -> np.ndarray:
+    """The wrench (force, torque) the mount gives the arm at every sample, (N+1, 6), N and N m."""
+    model, data = _mount(robot)
+    b0, z = pin.neutral(model)[:7], np.zeros(6)
+    A = accelerations(motion)
+    return np.array([pin.rnea(model, data, np.concatenate([b0, robot.to_pin(q)]), np.concatenate([z, v]),
+                              np.concatenate([z, a]))[:6].copy() for q, v, a in zip(motion.q, motion.qd, A,
+                                                                                     strict=True)])
+
+
+def reaction_summary(robot: ArmModel, motion: Motion) -> dict[str, float]:
+    """Peak force (N) and torque (N m) on a fixed mount, and their impulses (N s, N m s)."""
+    w = mount_wrenches(robot, motion)
+    f, tau = np.linalg.norm(w[:, :3], axis=1), np.linalg.norm(w[:, 3:], axis=1)
+    return {"peak_force": float(f.max()), "peak_torque": float(tau.max()),
+            "force_impulse": float(np.sum(f[:-1]) * motion.dt), "torque_impulse": float(np.sum(tau[:-1]) * motion.dt)}
+
+
+def base_attitude(robot: FloatingArm, motion: Motion) -> np.ndarray:
+    """The base's rotation from its pose at t = 0, rad, at every sample: the yaw (unwrapped) of a planar
+    base, the angle of ``R_0^T R(t)`` of a free-flyer."""
+    B = motion.base
+    if robot.base_spec.kind == "planar":
+        yaw = np.unwrap(np.arctan2(B[:, 3], B[:, 2]))
+        return yaw - yaw[0]
+    R0 = pin.Quaternion(B[0, 3:7]).toRotationMatrix()
+    return np.array([np.linalg.norm(pin.log3(R0.T @ pin.Quaternion(b[3:7]).toRotationMatrix())) for b in B])
+
+
+def base_summary(robot: FloatingArm, motion: Motion) -> dict[str, float]:
+    """The free base's motion and the momentum check (see the module docstring)."""
+    B, V = motion.base, motion.base_velocity
+    att = base_attitude(robot, motion)
+    lin = 2 if robot.base_spec.kind == "planar" else 3
+    rate = np.abs(V[:, 2]) if robot.base_spec.kind == "planar" else np.linalg.norm(V[:, 3:], axis=1)
+    h = np.array([robot.momentum(b, q, v) for b, q, v in zip(B, motion.q, motion.qd, strict=True)])
+    imparted = max(float(np.max(np.linalg.norm(
+        [robot._inertia(q)[1][: robot.nb, robot.nb:] @ v for q, v in zip(motion.q, motion.qd, strict=True)],
+        axis=1))), 1e-300)
+    return {"displacement": float(np.linalg.norm(B[-1, :lin] - B[0, :lin])),
+            "attitude_change": float(abs(att[-1])), "max_attitude_excursion": float(np.max(np.abs(att))),
+            "peak_rate": float(rate.max()),
+            "max_momentum_deviation": float(np.max(np.linalg.norm(h, axis=1)) / imparted)}
+
+
+def base_metrics(robot: ArmModel, motion: Motion) -> dict[str, dict[str, float]]:
+    """``{"base": ...}`` for a free base, ``{"reactions": ...}`` for a fixed one."""
+    if isinstance(robot, FloatingArm):
+        return {"base": base_summary(robot, motion)}
+    return {"reactions": reaction_summary(robot, motion)}

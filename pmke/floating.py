@@ -1,0 +1,192 @@
+"""A free-floating base: the arm on a spacecraft that no external force holds.
+
+With no external force the system's momentum is conserved. pmke starts it at
+zero, so, with the base's twist ``v_b`` in its own frame (Pinocchio's planar or
+free-flyer joint) and the full CRBA inertia ``H = [[H_b, H_bm], [H_bm^T, H_m]]``,
+
+    H_b v_b + H_bm qd = 0   =>   v_b = G(q) qd,   G = -H_b^-1 H_bm   (nb x n),
+
+(Umetani and Yoshida). The end effector then moves by the generalized Jacobian
+``J* = J_m + J_b G`` and the whole system's kinetic energy is ``1/2 qd^T H* qd``
+with ``H* = H_m - H_bm^T H_b^-1 H_bm``. In the base's own frame none of these
+depend on where the base is, only on the joints.
+
+The base's pose depends on the joints' whole history (the angular-momentum
+constraint is not integrable), so :class:`FloatingArm` keeps an *anchor*: a
+joint configuration with its base pose. The base at any ``q`` is reached from the
+anchor along the straight joint segment: the twist ``int_0^1 G(q_a + s d) d ds``,
+``d = q - q_a``, by 3-point Gauss-Legendre, applied with ``pin.integrate``; the
+base is then shifted so that the system's centre of mass stays where it started
+(zero linear momentum, exactly). The tracking loop moves the anchor after every
+IK step (:meth:`FloatingArm.advance`), so a motion's base is integrated along
+the motion itself; a PMKE window's samples see the base reached along the
+straight segment from the current configuration to each sample.
+
+Units: m, rad, kg, kg m^2; base poses as Pinocchio configurations (planar:
+x, y, cos, sin; free-flyer: x, y, z and a quaternion x, y, z, w).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .exceptions import RobotError
+from .robot import _LWA, Robot, _frame_id
+
+_GAUSS = np.polynomial.legendre.leggauss(3)
+_FD = 1e-6  # rad: finite-difference step of d(H* a)/dq
+
+
+@dataclass(frozen=True)
+class BaseSpec:
+    """A free base: ``kind`` planar (x, y, yaw; for xy tasks) or free (6 DOF), mass (kg), inertia about its
+    centre of mass (3 x 3, kg m^2, base frame), centre of mass (m, base frame), box size (m, for the replay)
+    and pose at t = 0 (planar: x, y, yaw; free: x, y, z, roll, pitch, yaw; m and rad)."""
+
+    kind: str
+    mass: float
+    inertia: np.ndarray
+    com: np.ndarray
+    size: tuple[float, float, float]
+    pose: np.ndarray
+
+    @property
+    def nb(self) -> int:
+        return 3 if self.kind == "planar" else 6
+
+    def configuration(self) -> np.ndarray:
+        """The pose as a Pinocchio configuration of the root joint."""
+        p = self.pose
+        if self.kind == "planar":
+            return np.array([p[0], p[1], np.cos(p[2]), np.sin(p[2])])
+        quat = pin.Quaternion(pin.rpy.rpyToMatrix(*p[3:]))
+        return np.concatenate([p[:3], quat.coeffs()])
+
+
+class FloatingArm(Robot):
+    """``arm`` on a free-floating base (see the module docstring); the same joints, limits and task.
+
+    ``kinematics``, ``forward`` and ``frame_placement`` are the inertial frame's, with the
+    base where the anchor's history puts it; ``jacobian`` is ``J*``, ``mass_matrix`` ``H*``.
+    """
+
+    def __init__(self, arm: Robot, spec: BaseSpec) -> None:
+        self.__dict__.update(arm.__dict__)  # joints, limits, task, URDF and the cost settings
+        self.arm, self.base_spec, self.nb = arm, spec, spec.nb
+        root = pin.JointModelPlanar() if spec.kind == "planar" else pin.JointModelFreeFlyer()
+        base = pin.Model()
+        jid = base.addJoint(0, root, pin.SE3.Identity(), "floating_base")
+        base.appendBodyToJoint(jid, pin.Inertia(spec.mass, spec.com, spec.inertia), pin.SE3.Identity())
+        fid = base.addFrame(pin.Frame("floating_base", jid, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+        self.root = pin.Model(base)  # the root joint alone: pose arithmetic
+        self.fmodel = pin.appendModel(base, arm.model, fid, pin.SE3.Identity())
+        self.fmodel.gravity = pin.Motion.Zero()
+        self.fdata = self.fmodel.createData()
+        self.fee = _frame_id(self.fmodel, arm.ee_frame)
+        self.nqb = self.root.nq
+        self._gcache: tuple[bytes, np.ndarray, np.ndarray] | None = None
+        self.start(np.zeros(self.nv))
+
+    # ---- the base -----------------------------------------------------
+    def start(self, q0: np.ndarray, pose: np.ndarray | None = None) -> None:
+        """Anchor the base at its initial pose (or ``pose``) for the joints ``q0``: every plan starts here."""
+        self.q_anchor = np.array(q0, float)
+        self.b_anchor = self.base_spec.configuration() if pose is None else np.array(pose, float)
+        self.com0 = pin.centerOfMass(self.fmodel, self.fdata, self.full(self.b_anchor, self.q_anchor))
+
+    def advance(self, q: np.ndarray) -> np.ndarray:
+        """Move the anchor to ``q`` (the base integrated along the segment); returns the base pose there."""
+        b = self.base_at(q)
+        self.q_anchor, self.b_anchor = np.array(q, float), b
+        return b
+
+    def full(self, b: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """The floating model's configuration: base pose, then the joints."""
+        return np.concatenate([b, self.to_pin(np.asarray(q, float))])
+
+    def _inertia(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """G (nb, n) and the full CRBA H at ``q``, the base at the origin (neither depends on it)."""
+        key = np.asarray(q, float).tobytes()
+        if self._gcache is not None and self._gcache[0] == key:
+            return self._gcache[1], self._gcache[2]
+        H = pin.crba(self.fmodel, self.fdata, self.full(pin.neutral(self.root), q)).copy()
+        H = np.triu(H) + np.triu(H, 1).T
+        G = -np.linalg.solve(H[: self.nb, : self.nb], H[: self.nb, self.nb:])
+        self._gcache = (key, G, H)
+        return G, H
+
+    def base_velocity_map(self, q: np.ndarray) -> np.ndarray:
+        """G(q): the base's twist in its own frame per unit joint speed, (nb, n)."""
+        return self._inertia(q)[0].copy()
+
+    def base_at(self, q: np.ndarray) -> np.ndarray:
+        """The base pose at ``q``, reached from the anchor along the straight joint segment."""
+        d = np.asarray(q, float) - self.q_anchor
+        if not np.any(d):
+            return self.b_anchor.copy()
+        s, w = _GAUSS
+        twist = sum(wk / 2 * self._inertia(self.q_anchor + (sk + 1) / 2 * d)[0] @ d for sk, wk in zip(s, w,
+                                                                                                    strict=True))
+        b = pin.integrate(self.root, self.b_anchor, twist)
+        shift = self.com0 - pin.centerOfMass(self.fmodel, self.fdata, self.full(b, q))
+        b[: 2 if self.base_spec.kind == "planar" else 3] += shift[: 2 if self.base_spec.kind == "planar" else 3]
+        return b
+
+    # ---- the ArmModel contract, in the inertial frame --------------------
+    def frame_placement(self, q: np.ndarray) -> pin.SE3:
+        return self.kinematics(q)[0]
+
+    def kinematics(self, q: np.ndarray) -> tuple[pin.SE3, np.ndarray]:
+        """End-effector placement (inertial frame) and the generalized Jacobian ``J*`` (m x nv)."""
+        qf = self.full(self.base_at(q), q)
+        J6 = pin.computeFrameJacobian(self.fmodel, self.fdata, qf, self.fee, _LWA)
+        pin.updateFramePlacement(self.fmodel, self.fdata, self.fee)
+        placement = pin.SE3(self.fdata.oMf[self.fee])
+        G = self._inertia(q)[0]
+        J = J6[:, self.nb:] + J6[:, : self.nb] @ G
+        return placement, (J[: self.m] if self.m < 6 else J)
+
+    def joint_positions(self, q: np.ndarray) -> np.ndarray:
+        """Positions of the base, every joint origin and the end effector (inertial frame), m."""
+        pin.forwardKinematics(self.fmodel, self.fdata, self.full(self.base_at(q), q))
+        pin.updateFramePlacement(self.fmodel, self.fdata, self.fee)
+        joints = [self.fdata.oMi[j].translation for j in range(1, self.fmodel.njoints)]
+        return np.array(joints + [self.fdata.oMf[self.fee].translation])
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """``H*(q)``: the whole system's inertia seen from the joints, kg m^2."""
+        G, H = self._inertia(q)
+        return H[self.nb:, self.nb:] + H[: self.nb, self.nb:].T @ G
+
+    def inertia_derivative(self, q: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``H*(q)`` and ``d(H*(q) a)/dq`` (central differences, step 1e-6 rad)."""
+        cols = [(self.mass_matrix(q + e) @ a - self.mass_matrix(q - e) @ a) / (2 * _FD) for e in np.eye(self.nv) * _FD]
+        return self.mass_matrix(q), np.array(cols).T
+
+    def torques(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        raise RobotError(f"{self.name}: costs of the torques are not available on a free-floating base yet")
+
+    def torque_derivatives(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, ...]:
+        return self.torques(q, v, a)
+
+    def momentum(self, b: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """The system's linear and angular momentum about its centre of mass (world frame), from
+        Pinocchio's centroidal momentum with the base's twist ``G(q) qd``: (6,), kg m/s and kg m^2/s."""
+        v = np.concatenate([self._inertia(q)[0] @ qd, qd])
+        h = pin.computeCentroidalMomentum(self.fmodel, self.fdata, self.full(b, q), v)
+        return np.concatenate([h.linear, h.angular])
+
+    def describe(self) -> dict:
+        out = super().describe()
+        s = self.base_spec
+        out["base"] = {"type": "free", "kind": s.kind, "mass": s.mass, "inertia": s.inertia.tolist(),
+                       "pose": s.pose.tolist()}
+        return out
+
+
+def is_floating(model: object) -> bool:
+    """Whether a model's base floats (it then has ``advance`` and ``base_at``)."""
+    return isinstance(model, FloatingArm)
