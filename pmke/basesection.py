@@ -8,8 +8,10 @@
 
 - ``mass`` (kg) and ``inertia`` (kg m^2, about the base's centre of mass, base frame:
   one number Izz for a planar base, three for a diagonal, or six: ixx, iyy, izz, ixy,
-  ixz, iyz): default the URDF root link's, which must then have a mass;
-- ``com``: the base's centre of mass in its frame, m (default the root link's, or 0);
+  ixz, iyz): the spacecraft's body, to which the URDF's root link is attached (its
+  mass adds); give both or neither (then the root link alone is the base, and must
+  have a mass and inertia);
+- ``com``: the spacecraft body's centre of mass in the base frame, m (default 0);
 - ``size``: the box drawn for the base in the replay, m (default 0.3 each side);
 - ``pose``: the base at t = 0 (planar: x, y, yaw; free-flyer: x, y, z, roll, pitch, yaw; m, rad).
 
@@ -55,9 +57,7 @@ def base_section(raw: Any) -> dict[str, Any] | None:
     return sec
 
 
-def _inertia(values: list[float] | None, planar: bool, urdf: np.ndarray) -> np.ndarray:
-    if values is None:
-        return urdf
+def _inertia(values: list[float], planar: bool) -> np.ndarray:
     if any(not np.isfinite(v) for v in values):
         raise ConfigError("robot.base.inertia: every value must be finite")
     if len(values) == 1 and planar:
@@ -77,20 +77,30 @@ def _inertia(values: list[float] | None, planar: bool, urdf: np.ndarray) -> np.n
 
 
 def free_base(sec: dict[str, Any], arm: Robot, gravity_given: list[float] | None) -> FloatingArm:
-    """``arm`` on the free base of a validated section (see the module docstring)."""
+    """``arm`` on the free base of a validated section (see the module docstring).
+
+    The URDF's root link rides on the base (Pinocchio's ``appendModel`` merges it into the base's
+    body): a given mass and inertia are the spacecraft's, added to it; without them the root link
+    alone is the base.
+    """
     planar = arm.task == "xy"
     root = arm.model.inertias[0]  # the root link's, as Pinocchio's URDF parser attaches it
-    mass = sec["mass"] if sec["mass"] is not None else float(root.mass)
-    if not np.isfinite(mass) or mass <= 0:
-        where = "robot.base.mass" if sec["mass"] is not None else "robot.base"
-        raise ConfigError(f"{where}: the base needs a mass > 0 (kg)" + (
-            "" if sec["mass"] is not None else f"; the root link of {arm.name} has none: give mass and inertia"))
-    if sec["inertia"] is None and root.mass <= 0:
-        raise ConfigError(f"robot.base.inertia: the root link of {arm.name} has none: give one (kg m^2)")
-    inertia = _inertia(sec["inertia"], planar, np.array(root.inertia))
-    com = np.array(sec["com"] if sec["com"] is not None else (root.lever if root.mass > 0 else np.zeros(3)), float)
-    if com.shape != (3,):
-        raise ConfigError(f"robot.base.com: give 3 numbers (m, base frame); got {len(com)}")
+    if (sec["mass"] is None) != (sec["inertia"] is None):
+        given, missing = ("mass", "inertia") if sec["inertia"] is None else ("inertia", "mass")
+        raise ConfigError(f"robot.base.{missing}: give it with {given} (or neither: the URDF's root link is the base)")
+    if sec["mass"] is None:
+        if root.mass <= 0 or np.linalg.eigvalsh(np.array(root.inertia))[0] <= 0:
+            raise ConfigError(f"robot.base: the root link of {arm.name} has no mass and inertia to float on: "
+                              f"give robot.base.mass and robot.base.inertia")
+        mass, inertia, com = 0.0, np.zeros((3, 3)), np.zeros(3)
+    else:
+        mass = sec["mass"]
+        if not np.isfinite(mass) or mass <= 0:
+            raise ConfigError(f"robot.base.mass: must be > 0 (kg); got {mass}")
+        inertia = _inertia(sec["inertia"], planar)
+        com = np.array(sec["com"] if sec["com"] is not None else np.zeros(3), float)
+        if com.shape != (3,):
+            raise ConfigError(f"robot.base.com: give 3 numbers (m, base frame); got {len(com)}")
     size = tuple(sec["size"]) if sec["size"] is not None else DEFAULT_SIZE
     if len(size) != 3 or not all(s > 0 for s in size):
         raise ConfigError(f"robot.base.size: give 3 numbers > 0 (m); got {list(size)}")
@@ -111,5 +121,6 @@ def base_echo(robot: Robot) -> dict[str, Any]:
     if not isinstance(robot, FloatingArm):
         return {"type": "fixed"}
     s = robot.base_spec
-    return {"type": "free", "mass": s.mass, "inertia": s.inertia.tolist(), "com": s.com.tolist(),
-            "size": list(s.size), "pose": s.pose.tolist()}
+    own = {"mass": s.mass, "inertia": s.inertia.tolist(), "com": s.com.tolist()} if s.mass > 0 else {}
+    return {"type": "free", **own, "size": list(s.size), "pose": s.pose.tolist(),
+            "total_mass": float(robot.fmodel.inertias[1].mass)}  # with the URDF's root link

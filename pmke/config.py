@@ -28,7 +28,6 @@ from typing import Any
 import numpy as np
 
 from .basesection import base_echo, base_section, free_base
-from .costs import COSTS
 from .exceptions import ConfigError, PmkeError, SettingsError, did_you_mean
 from .motors import motors_from_section
 from .pathfiles import SAMPLES_KEYS, sampled_duration, sampled_path
@@ -236,8 +235,7 @@ def _whole_steps(duration: float, dt: float) -> int:
 def _own_settings(name: str) -> dict[str, Field]:
     """Schema fields of planner ``name``'s own settings (not the shared ones; types from the annotations)."""
     kinds = {"float": "float", "int": "int", "str": "str", "bool": "bool"}
-    return {f.name: Field(kinds[str(f.type).removesuffix(" | None")], None,
-                          choices=tuple(COSTS) if f.name == "cost" else ())
+    return {f.name: Field(kinds[str(f.type).removesuffix(" | None")], None)
             for f in dataclasses.fields(PLANNERS[name].Settings) if f.name not in SHARED_SETTINGS}
 
 

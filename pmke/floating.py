@@ -37,7 +37,8 @@ from .exceptions import RobotError
 from .robot import _LWA, Robot, _frame_id
 
 _GAUSS = np.polynomial.legendre.leggauss(3)
-_FD = 1e-6  # rad: finite-difference step of d(H* a)/dq
+_FD = 1e-6  # rad: finite-difference step of d(H* a)/dq and of the base along a segment
+SHORT = 1e-3  # rad: within this of the anchor, kinematics' Jacobian is J* (see FloatingArm.kinematics)
 
 
 @dataclass(frozen=True)
@@ -79,7 +80,8 @@ class FloatingArm(Robot):
         root = pin.JointModelPlanar() if spec.kind == "planar" else pin.JointModelFreeFlyer()
         base = pin.Model()
         jid = base.addJoint(0, root, pin.SE3.Identity(), "floating_base")
-        base.appendBodyToJoint(jid, pin.Inertia(spec.mass, spec.com, spec.inertia), pin.SE3.Identity())
+        if spec.mass > 0:  # appendModel adds the arm's root link to this body
+            base.appendBodyToJoint(jid, pin.Inertia(spec.mass, spec.com, spec.inertia), pin.SE3.Identity())
         fid = base.addFrame(pin.Frame("floating_base", jid, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
         self.root = pin.Model(base)  # the root joint alone: pose arithmetic
         self.fmodel = pin.appendModel(base, arm.model, fid, pin.SE3.Identity())
@@ -140,13 +142,23 @@ class FloatingArm(Robot):
         return self.kinematics(q)[0]
 
     def kinematics(self, q: np.ndarray) -> tuple[pin.SE3, np.ndarray]:
-        """End-effector placement (inertial frame) and the generalized Jacobian ``J*`` (m x nv)."""
-        qf = self.full(self.base_at(q), q)
-        J6 = pin.computeFrameJacobian(self.fmodel, self.fdata, qf, self.fee, _LWA)
+        """End-effector placement (inertial frame) and the derivative of this model's ``forward`` (m x nv).
+
+        Near the anchor (every joint within ``SHORT`` rad of it: the tracker's IK steps) that is the
+        generalized Jacobian ``J* = J_m + J_b G(q)``, to O(|q - q_a|); farther (a PMKE window's
+        samples) the base's dependence on ``q`` along the segment is differenced (step 1e-6 rad),
+        so that a solver sees the exact derivative of the constraint it solves.
+        """
+        b = self.base_at(q)
+        J6 = pin.computeFrameJacobian(self.fmodel, self.fdata, self.full(b, q), self.fee, _LWA)
         pin.updateFramePlacement(self.fmodel, self.fdata, self.fee)
         placement = pin.SE3(self.fdata.oMf[self.fee])
-        G = self._inertia(q)[0]
-        J = J6[:, self.nb:] + J6[:, : self.nb] @ G
+        if np.max(np.abs(np.asarray(q, float) - self.q_anchor)) <= SHORT:
+            B = self._inertia(q)[0]
+        else:
+            B = np.array([pin.difference(self.root, self.base_at(q - e), self.base_at(q + e)) / (2 * _FD)
+                          for e in np.eye(self.nv) * _FD]).T
+        J = J6[:, self.nb:] + J6[:, : self.nb] @ B
         return placement, (J[: self.m] if self.m < 6 else J)
 
     def joint_positions(self, q: np.ndarray) -> np.ndarray:
@@ -162,9 +174,39 @@ class FloatingArm(Robot):
         return H[self.nb:, self.nb:] + H[: self.nb, self.nb:].T @ G
 
     def inertia_derivative(self, q: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``H*(q)`` and ``d(H*(q) a)/dq`` (central differences, step 1e-6 rad)."""
-        cols = [(self.mass_matrix(q + e) @ a - self.mass_matrix(q - e) @ a) / (2 * _FD) for e in np.eye(self.nv) * _FD]
-        return self.mass_matrix(q), np.array(cols).T
+        """``H*(q)`` and ``d(H*(q) a)/dq``, exactly, from one RNEA-derivatives pass of the floating model.
+
+        With ``u = G a`` and ``A = (u, a)``, ``H A = (0, H* a)`` at every q, so with
+        ``D = d(H A)/dq`` at fixed A (RNEA at zero speed and gravity) ``du/dq = -H_b^-1 D_top`` and
+        ``d(H* a)/dq = D_bottom + G^T D_top``.
+        """
+        G, _ = self._inertia(q)
+        a = np.asarray(a, float)
+        A = np.concatenate([G @ a, a])
+        qf = self.full(pin.neutral(self.root), q)
+        dtau_dq, _, _ = pin.computeRNEADerivatives(self.fmodel, self.fdata, qf, np.zeros(self.fmodel.nv), A)
+        D = dtau_dq[:, self.nb:]
+        return self.mass_matrix(q), D[self.nb:] + G.T @ D[: self.nb]
+
+    def _inertia_product_derivative(self, q: np.ndarray, A: np.ndarray) -> np.ndarray:
+        """``d(H(q) A)/dq`` at fixed full acceleration A, joint columns only (RNEA derivatives, zero speed)."""
+        qf = self.full(pin.neutral(self.root), q)
+        dtau_dq, _, _ = pin.computeRNEADerivatives(self.fmodel, self.fdata, qf, np.zeros(self.fmodel.nv), A)
+        return dtau_dq[:, self.nb:].copy()
+
+    def base_map_derivatives(self, q: np.ndarray, a: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``d(G a)/dq`` (nb, n) and ``d(G^T z)/dq`` (n, n) at fixed ``a`` (n,) and ``z`` (nb,), exactly.
+
+        ``H_b G a + H_bm a = 0`` at every q gives ``d(G a)/dq = -H_b^-1 D_top`` with ``D = d(H (Ga, a))/dq``;
+        ``G^T z = -H_bm^T y``, ``y = H_b^-1 z``, gives ``d(G^T z)/dq = -D'_bottom - G^T D'_top`` with
+        ``D' = d(H (y, 0))/dq``.
+        """
+        G, H = self._inertia(q)
+        Hb = H[: self.nb, : self.nb]
+        D = self._inertia_product_derivative(q, np.concatenate([G @ a, a]))
+        y = np.linalg.solve(Hb, z)
+        D2 = self._inertia_product_derivative(q, np.concatenate([y, np.zeros(self.nv)]))
+        return -np.linalg.solve(Hb, D[: self.nb]), -D2[self.nb:] - G.T @ D2[: self.nb]
 
     def torques(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         raise RobotError(f"{self.name}: costs of the torques are not available on a free-floating base yet")

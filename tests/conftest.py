@@ -113,3 +113,14 @@ def _one_line_error(proc: CliRun, *needles: str) -> str:
 def one_line_error():
     """``one_line_error(proc, *needles)``: exit 2, one line on stderr containing every needle; returns it."""
     return _one_line_error
+
+
+def on_a_free_base(robot):
+    """``robot`` on a free-floating base (3 kg; planar for xy tasks): for the costs only a free base has."""
+    import numpy as np
+
+    from pmke.floating import BaseSpec, FloatingArm
+
+    kind = "planar" if robot.task == "xy" else "free"
+    pose = np.zeros(3 if kind == "planar" else 6)
+    return FloatingArm(robot, BaseSpec(kind, 3.0, np.diag([0.04, 0.05, 0.06]), np.zeros(3), (0.2, 0.2, 0.2), pose))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import URDF
+from conftest import URDF, on_a_free_base
 
 import pmke
 from pmke.costs import COSTS, stage, stage_derivatives, stage_derivatives_rows
@@ -13,8 +13,9 @@ ROBOTS = [(str(URDF), "xy"), ("panda", "xyz"), ("ur5", "pose")]
 RATES = [name for name, c in COSTS.items() if c.coupling == 2]  # rates of (q, v); torque costs: test_torque.py
 
 
-def _robot(source, task):
-    return pmke.load_robot(source, task=task)
+def _robot(source, task, name=None):
+    robot = pmke.load_robot(source, task=task)
+    return on_a_free_base(robot) if name and not COSTS[name].available(robot) else robot
 
 
 def _numeric_grad(f, x, eps=1e-6):
@@ -24,7 +25,7 @@ def _numeric_grad(f, x, eps=1e-6):
 @pytest.mark.parametrize("source,task", ROBOTS)
 @pytest.mark.parametrize("name", RATES)
 def test_rate_derivatives_match_finite_differences(source, task, name):
-    robot, cost = _robot(source, task), COSTS[name]
+    robot, cost = _robot(source, task, name), COSTS[name]
     rng = np.random.default_rng(3)
     for _ in range(3):
         _check_rate(robot, cost, rng.uniform(-1.5, 1.5, robot.nv), rng.normal(size=robot.nv))
@@ -47,7 +48,7 @@ def _check_rate(robot, cost, q, v):
 @pytest.mark.parametrize("a", [0.0, 0.5])
 @pytest.mark.parametrize("name", RATES)
 def test_stage_derivatives_match_finite_differences(name, a):
-    robot, cost = _robot("panda", "xyz"), COSTS[name]
+    robot, cost = _robot("panda", "xyz", name), COSTS[name]
     rng = np.random.default_rng(5)
     q0 = rng.uniform(-1, 1, 7)
     q1 = q0 + rng.normal(scale=0.1, size=7)
@@ -73,7 +74,7 @@ def test_stage_derivatives_match_finite_differences(name, a):
 @pytest.mark.parametrize("name", RATES)
 def test_batched_stage_derivatives_match_the_stage_by_stage_ones(name, a):
     """The whole-path solver's one-pass derivatives: the same numbers as the checked single-stage function."""
-    robot, cost = _robot("panda", "xyz"), COSTS[name]
+    robot, cost = _robot("panda", "xyz", name), COSTS[name]
     rng = np.random.default_rng(7)
     Q = rng.uniform(-1, 1, 7) + np.cumsum(rng.normal(scale=0.1, size=(6, 7)), axis=0)
     dts = rng.uniform(0.01, 0.1, 5)
@@ -94,7 +95,7 @@ def test_kinetic_energy_is_half_qd_m_qd_and_joint_speed_half_qd_squared(paper_ro
 
 def test_every_result_reports_every_cost_consistently(result):
     r = result("sim1", "lsv")
-    assert set(r.metrics["costs"]) == set(COSTS)
+    assert set(r.metrics["costs"]) == set(COSTS) - {"base_rate"}  # a fixed base: every cost but the base's
     assert r.metrics["costs"]["kinetic_energy"] == r.kinetic_energy_integral
     qd = r.motion.qd[:-1]
     assert r.metrics["costs"]["joint_speed"] == pytest.approx(0.5 * np.sum(qd**2) * r.motion.dt, rel=1e-12)

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import URDF
+from conftest import URDF, on_a_free_base
 
 import pmke
 from pmke.planners.window import WindowProblem
@@ -12,6 +12,8 @@ from pmke.planners.window import WindowProblem
 
 def _problem(source: str, task: str, seed: int, cost: str = "kinetic_energy") -> tuple[WindowProblem, np.ndarray]:
     robot = pmke.load_robot(str(URDF) if source == "space3dof" else source, task=task)
+    if not pmke.get_cost(cost).available(robot):
+        robot = on_a_free_base(robot)
     rng = np.random.default_rng(seed)
     q0 = rng.uniform(-1.2, 1.2, robot.nv)
     h = 2

@@ -24,8 +24,7 @@ then accepted as ``cost:`` by the optimising planners and reported in every
 ``result.json`` under ``costs``.
 """
 
-from .base import COSTS, Cost, RateDerivatives, UnknownCost, VelocityMetricCost, get_cost, register
-from .combined import WeightedSum
+from .base import COSTS, Cost, RateDerivatives, UnknownCost, VelocityMetricCost, WeightedSum, get_cost, register
 from .dynamic import Electrical, Torque, TorqueCost, sample_integral, sample_rates, sample_terms
 from .stages import StageDerivatives, integral, rates, stage, stage_derivatives, stage_derivatives_rows
 from .velocity import BaseRate, JointSpeed, KineticEnergy

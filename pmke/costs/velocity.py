@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..model import ArmModel
-from .base import _FD, RateDerivatives, UnknownCost, VelocityMetricCost, register
+from .base import RateDerivatives, UnknownCost, VelocityMetricCost, register
 
 
 @register
@@ -64,20 +64,24 @@ class BaseRate(VelocityMetricCost):
     def available(self, model: ArmModel) -> bool:
         return hasattr(model, "base_velocity_map")
 
-    def _rows(self, model: ArmModel, q: np.ndarray) -> np.ndarray:
-        G = model.base_velocity_map(q)
-        return G[2:3] if len(G) == 3 else G[3:]  # planar: the yaw rate; free-flyer: the angular rows
+    def _select(self, model: ArmModel) -> np.ndarray:
+        """S, the angular rows of the base's twist: the yaw of a planar base, the last three of a free-flyer."""
+        nb = model.nb
+        return np.eye(nb)[2:3] if nb == 3 else np.eye(nb)[3:]
 
     def metric(self, model: ArmModel, q: np.ndarray) -> np.ndarray:
         if not self.available(model):
             raise UnknownCost(f"cost base_rate: {model.name} has a fixed base (set robot.base to a free one)")
-        Gw = self._rows(model, q)
+        Gw = self._select(model) @ model.base_velocity_map(q)
         return Gw.T @ Gw
 
     def metric_derivative(self, model: ArmModel, q: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        cols = [(self.metric(model, q + e) @ a - self.metric(model, q - e) @ a) / (2 * _FD)
-                for e in np.eye(model.nv) * _FD]
-        return self.metric(model, q), np.array(cols).T
+        # W a = G^T S^T S G a: d/dq = d(G^T z)/dq at z = S^T S G a, plus G^T S^T S d(G a)/dq
+        S = self._select(model)
+        G = model.base_velocity_map(q)
+        z = S.T @ (S @ (G @ a))
+        dGa, dGtz = model.base_map_derivatives(q, a, z)
+        return self.metric(model, q), dGtz + G.T @ S.T @ S @ dGa
 
     def curvature(self, model: ArmModel, q: np.ndarray) -> float:
         return max(float(np.mean(np.diag(self.metric(model, q)))), 1e-12)
