@@ -21,10 +21,11 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from .basepose import base_attitude, base_outline, world_ee, world_skeleton
 from .costplots import cost_figures
 from .files import staged
 from .runs import Run, evenly_spaced
-from .scene import ee_positions, reference_points, skeleton
+from .scene import reference_points
 from .style import DEFAULT_STROBES, joint_color, run_color, run_style
 
 FORMATS = ("png", "svg")
@@ -159,14 +160,19 @@ def strobe_figure(runs: list[Run], strobes: int = DEFAULT_STROBES) -> Figure | N
     drawn = []
     for _, r in planar:
         q = r.arrays["q"]
-        arms = [skeleton(r.robot, q[k]) for k in evenly_spaced(len(q), strobes)]
-        drawn.append((arms, ee_positions(r.robot, q), reference_points(r.robot, r.arrays["x_ref"], q[0])))
-    span = np.ptp(np.vstack([np.vstack(a) for a, _, _ in drawn])[:, :2], axis=0) + 1e-6
+        picks = evenly_spaced(len(q), strobes)
+        arms = [world_skeleton(r, k) for k in picks]
+        drawn.append((arms, world_ee(r), reference_points(r.robot, r.arrays["x_ref"], q[0]),
+                      [b for b in (base_outline(r, k) for k in picks) if b is not None]))
+    span = np.ptp(np.vstack([np.vstack(a + b) for a, _, _, b in drawn])[:, :2], axis=0) + 1e-6
     # Size the figure to the drawing's aspect (equal axes) so that it is not mostly margin.
     fig = Figure(figsize=(4.2 * len(planar) + 0.8, float(np.clip(4.2 * span[1] / span[0], 2.0, 8.0)) + 1.6),
                  layout="constrained")
     axes = fig.subplots(1, len(planar), sharex=True, sharey=True, squeeze=False)[0]
-    for ax, (i, r), (arms, ee, ref) in zip(axes, planar, drawn, strict=True):
+    for ax, (i, r), (arms, ee, ref, bases) in zip(axes, planar, drawn, strict=True):
+        for k, b in enumerate(bases):  # a free base, where it was at each of those times
+            ax.plot(b[:, 0], b[:, 1], color="0.45", lw=1.0, alpha=0.3 + 0.7 * k / max(len(bases) - 1, 1),
+                    label="free base at those times" if k == 0 else None)
         for k, p in enumerate(arms):
             ax.plot(p[:, 0], p[:, 1], "-o", color=run_color(i), ms=2.5, lw=1.2,
                     alpha=0.3 + 0.7 * k / max(len(arms) - 1, 1),  # later is darker
@@ -193,7 +199,33 @@ def make_figures(runs: list[Run], strobes: int = DEFAULT_STROBES) -> dict[str, F
     figs["spectral_radius"] = spectral_figure(runs)
     figs["sigma_min"] = sigma_figure(runs)
     figs.update(cost_figures(runs))  # the cost minimised, torques and power, when it is not kinetic energy
+    base = base_figure(runs)
+    if base is not None:
+        figs["base_attitude"] = base
     return figs
+
+
+def base_figure(runs: list[Run]) -> Figure | None:
+    """A free base's attitude change and angular rate over time, one line per result; None on fixed bases."""
+    floating = [(i, r, base_attitude(r)) for i, r in enumerate(runs) if "base" in r.arrays]
+    if not floating:
+        return None
+    fig = Figure(figsize=(7.0, 5.5), layout="constrained")
+    top, bottom = fig.subplots(2, 1, sharex=True)
+    for i, r, att in floating:
+        v = r.arrays["base_velocity"]
+        rate = np.abs(v[:, 2]) if v.shape[1] == 3 else np.linalg.norm(v[:, 3:], axis=1)
+        top.plot(r.arrays["t"], att, run_style(i), color=run_color(i), lw=1.5, label=r.shown_label)
+        bottom.plot(r.arrays["t"][:-1], rate[:-1], run_style(i), color=run_color(i), lw=1.5)
+    planar = all(r.arrays["base"].shape[1] == 4 for _, r, _ in floating)
+    top.set(ylabel="base yaw from start [rad]" if planar else "base rotation from start [rad]",
+            title="The free base's attitude")
+    bottom.set(xlabel="time [s]", ylabel="base angular rate [rad/s]")
+    for ax in (top, bottom):
+        ax.grid(True, alpha=0.3)
+    top.legend()
+    fig.suptitle(_context(runs), fontsize="small")
+    return fig
 
 
 def save_figures(figs: dict[str, Figure], folder: Path, formats: tuple[str, ...] = FORMATS) -> list[Path]:

@@ -35,16 +35,18 @@ from meshcat.animation import Animation
 from meshcat.commands import SetAnimation
 from pinocchio.visualize import MeshcatVisualizer
 
+from .basepose import base_box, base_transforms, box_corners, world_ee, world_skeleton
 from .files import write_text_atomic
 from .page import light_page
 from .runs import Run, evenly_spaced
-from .scene import arm_geometry, ee_positions, reference_points, skeleton
+from .scene import arm_geometry, reference_points
 from .style import DEFAULT_GHOSTS, rgb, run_color
 from .window import offline_visualizer
 
 # Planar ghosts rarely overlap: as light as the paper's strobes. A 3D arm's slow inner
 # links stack up, so there the opacity is chosen for all ghosts together to cover <= 75 %.
 GHOST_OPACITY_PLANAR = 0.3
+BASE_COLOR = 0x8C8C94  # a free base's box
 GHOST_COVERAGE_3D = 0.75
 PARTS = ("robot", "ghosts", "path", "trace")
 FOV = 35.0  # vertical field of view, degrees (meshcat's default 75 distorts a close-up arm)
@@ -137,6 +139,12 @@ def _draw_run(run: Run, group: meshcat.Visualizer, colour: str, ghosts: int, ani
     arm.initViewer(viewer=group)
     arm.loadViewerModel(rootNodeName="robot")
     arm.display(robot.to_pin(q[0]))
+    poses = base_transforms(run)  # a free base: the arm, its ghosts and the base's box hang under it
+    if poses is not None:
+        size, com = base_box(run)
+        group["robot"].set_transform(poses[0])
+        group["robot/base_box"].set_object(mg.Box(size), mg.MeshLambertMaterial(color=BASE_COLOR))
+        group["robot/base_box"].set_transform(tf.translation_matrix(com))
     ghost = _GhostVisualizer(geom.model, None, geom.ghost)
     ghost.stl = geom.ghost_stl
     ghost.initViewer(viewer=group)
@@ -145,12 +153,17 @@ def _draw_run(run: Run, group: meshcat.Visualizer, colour: str, ghosts: int, ani
     for k, idx in enumerate(picks):
         ghost.loadViewerModel(rootNodeName=f"ghosts/{k}", visual_color=[*rgb(colour), alpha])
         ghost.display(robot.to_pin(q[idx]))
+        if poses is not None:
+            group[f"ghosts/{k}"].set_transform(poses[idx])
+            group[f"ghosts/{k}/base_box"].set_object(
+                mg.Box(size), mg.MeshLambertMaterial(color=BASE_COLOR, transparent=True, opacity=alpha))
+            group[f"ghosts/{k}/base_box"].set_transform(tf.translation_matrix(com))
     ref = reference_points(robot, run.arrays["x_ref"], q[0])
     dots = ref[:: max(1, len(ref) // 100)]
     dark = np.full_like(dots.T, 0.13, dtype=np.float32)  # meshcat's points take per-vertex colours
     group["path"].set_object(mg.Points(mg.PointsGeometry(dots.T.astype(np.float32), color=dark),
                                        mg.PointsMaterial(size=0.006)))
-    trace = ee_positions(robot, q)
+    trace = world_ee(run)
     group["trace"].set_object(mg.Line(mg.PointsGeometry(trace.T.astype(np.float32)),
                                       mg.LineBasicMaterial(color=int(colour[1:], 16))))
     _animate(arm, run, group, animation, stride)
@@ -174,9 +187,12 @@ def _animate(arm: MeshcatVisualizer, run: Run, group: meshcat.Visualizer, animat
     animation.default_framerate = 1.0 / (run.dt * stride)  # clips take the rate current at creation
     live = arm.viewer
     try:
+        poses = base_transforms(run)
         for f, i in enumerate(range(0, len(run.arrays["q"]), stride)):
             arm.viewer = animation.at_frame(group, f)
             arm.display(run.robot.to_pin(run.arrays["q"][i]))
+            if poses is not None:
+                arm.viewer["robot"].set_transform(poses[i])
     finally:
         arm.viewer = live
 
@@ -210,8 +226,11 @@ def _extent_points(run: Run, ghosts: int) -> np.ndarray:
     """Points spanned by a run: the arm's skeleton at a few times, the path and the trace."""
     robot, q = run.robot, run.arrays["q"]
     idx = np.union1d(evenly_spaced(len(q), ghosts), evenly_spaced(len(q), 40))
-    pts = [skeleton(robot, q[i]) for i in idx]
+    poses = base_transforms(run)
+    pts = [world_skeleton(run, i) for i in idx]
     pts.append(reference_points(robot, run.arrays["x_ref"], q[0]))
+    if poses is not None:
+        pts.append(box_corners(run, poses, idx))
     return np.vstack(pts)
 
 

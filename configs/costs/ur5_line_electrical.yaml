@@ -20,4 +20,4 @@ planner:
   name: global
   dt: 0.01
   pmke: {cost: electrical}                # the window minimises it too
-  global: {cost: electrical}
+  global: {cost: electrical, time_limit: 150}   # 30 s alone here; 200-iteration polishes on 1000 steps
