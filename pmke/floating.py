@@ -132,7 +132,9 @@ class FloatingArm(Robot):
         s, w = _GAUSS
         twist = sum(wk / 2 * self._inertia(self.q_anchor + (sk + 1) / 2 * d)[0] @ d for sk, wk in zip(s, w,
                                                                                                     strict=True))
-        b = pin.integrate(self.root, self.b_anchor, twist)
+        # unit (cos, sin) or quaternion: pin.integrate lets the norm drift over a run, and Pinocchio's
+        # planar difference reads a rotation of no angle off a pair of norm 1 + 3e-9
+        b = pin.normalize(self.root, pin.integrate(self.root, self.b_anchor, twist))
         shift = self.com0 - pin.centerOfMass(self.fmodel, self.fdata, self.full(b, q))
         b[: 2 if self.base_spec.kind == "planar" else 3] += shift[: 2 if self.base_spec.kind == "planar" else 3]
         return b

@@ -122,17 +122,8 @@ CONFIGS = sorted(p.stem for p in SPACE.glob("*.yaml"))
 FREE_PLANNERS = ("lsv", "wpinv", "pmke")
 
 
-# PMKE's window on sim 4's free base (a 0.7 m reach) has a window neither solver converges on
-KNOWN = {("sim4_free", "pmke"): "a window of sim 4 on a free base: no descent along the SQP step, SLSQP stalls"}
-
-
-def _known(name: str, planner: str):
-    reason = KNOWN.get((name, planner))
-    return pytest.param(name, planner, marks=pytest.mark.xfail(reason=reason, strict=True)) if reason else \
-        pytest.param(name, planner)
-
-
-@pytest.mark.parametrize("name,planner", [_known(n, p) for n in CONFIGS for p in FREE_PLANNERS])
+@pytest.mark.parametrize("name", CONFIGS)
+@pytest.mark.parametrize("planner", FREE_PLANNERS)
 def test_momentum_is_conserved_and_the_centre_of_mass_stays(name, planner):
     r = _plan(name, planner)
     assert r.ok, r.status_reason
@@ -150,7 +141,7 @@ def test_momentum_is_conserved_and_the_centre_of_mass_stays(name, planner):
 
 @pytest.mark.parametrize("name", CONFIGS)
 def test_pmke_spends_less_than_lsv_on_a_free_base(name):
-    # sim 4's PMKE is not valid (KNOWN above) but its energy is reported: the comparison still holds
+    assert _plan(name, "pmke").ok, _plan(name, "pmke").status_reason
     energy = {p: _plan(name, p).metrics["kinetic_energy_integral"] for p in ("pmke", "lsv")}
     assert energy["pmke"] < energy["lsv"]
 
@@ -260,3 +251,26 @@ def test_gravity_with_a_free_base_is_one_line(tmp_path, cli, one_line_error):
     path = tmp_path / "run.yaml"
     path.write_text(yaml.safe_dump(raw))
     one_line_error(cli("run", str(path), "--out", str(tmp_path / "o")), "robot.gravity", "free fall")
+
+
+def test_window_jacobian_is_exact_far_from_a_turned_anchor():
+    """A PMKE window's samples lie far from the anchor, with the base turned by the motion so far:
+    there too the Jacobian is the derivative of the end effector's integrated position."""
+    cfg = _config("sim4_free")
+    robot = cfg.robot
+    motion = _plan("sim4_free", "lsv").motion
+    k = len(motion.q) // 2
+    robot.start(motion.q[k], motion.base[k])  # the base as the motion turned it (0.3 rad here)
+    assert abs(np.arctan2(motion.base[k, 3], motion.base[k, 2])) > 0.1
+    q = motion.q[k] + np.array([0.3, -0.2, 0.25])
+    eps = 1e-6
+    fd = np.array([(robot.forward(q + eps * e) - robot.forward(q - eps * e)) / (2 * eps) for e in np.eye(3)]).T
+    np.testing.assert_allclose(robot.jacobian(q), fd, atol=1e-8)
+    robot.start(cfg.q_init)
+
+
+@pytest.mark.parametrize("name", CONFIGS)
+def test_base_orientation_stays_a_unit_rotation(name):
+    base = _plan(name, "lsv").motion.base
+    rot = base[:, 2:4] if base.shape[1] == 4 else base[:, 3:7]
+    np.testing.assert_allclose(np.linalg.norm(rot, axis=1), 1.0, atol=1e-12)
