@@ -10,8 +10,11 @@
   attitude change (rad) from t = 0 to the end, the largest attitude excursion on the way,
   the peak angular rate (rad/s), and ``max_momentum_deviation``: the largest norm of the
   system's momentum (Pinocchio's centroidal momentum at each sample, the base's twist the
-  planner's) relative to the largest momentum the joints' motion imparts on the base
-  (``|H_bm qd|``), which is what a fixed base would have to absorb.
+  planner's, ``G(q) qd``) relative to the largest momentum the joints' motion imparts on the
+  base (``|H_bm qd|``), which is what a fixed base would have to absorb; and
+  ``max_momentum_deviation_integrated``, the same with the base's twist taken from its
+  integrated poses instead (their difference over each step, at the step's midpoint): what
+  the base's integration leaves, O(dt^2).
 """
 
 from __future__ import annotations
@@ -24,20 +27,20 @@ from .model import ArmModel
 from .motion import Motion
 from .validate import accelerations
 
-_MOUNTS: dict[int, tuple[pin.Model, pin.Data]] = {}
-
 
 def _mount(robot: ArmModel) -> tuple[pin.Model, pin.Data]:
-    """The arm on a free-flyer root (the mount), with the robot's gravity; built once per robot."""
-    key = id(robot)
-    if key not in _MOUNTS:
+    """The arm on a free-flyer root (the mount), with the robot's current gravity; kept on the robot."""
+    kept = getattr(robot, "_pmke_mount", None)
+    g = np.asarray(robot.gravity, float)
+    if kept is None or not np.array_equal(kept[0].gravity.linear, g):
         base = pin.Model()
         jid = base.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "mount")
         fid = base.addFrame(pin.Frame("mount", jid, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
         model = pin.appendModel(base, robot.model, fid, pin.SE3.Identity())
-        model.gravity = pin.Motion(np.asarray(robot.gravity, float), np.zeros(3))
-        _MOUNTS[key] = (model, model.createData())
-    return _MOUNTS[key]
+        model.gravity = pin.Motion(g, np.zeros(3))
+        kept = (model, model.createData())
+        robot._pmke_mount = kept
+    return kept
 
 
 def mount_wrenches(robot: ArmModel, motion: Motion) -> np.ndarray:
@@ -79,10 +82,15 @@ def base_summary(robot: FloatingArm, motion: Motion) -> dict[str, float]:
     imparted = max(float(np.max(np.linalg.norm(
         [robot._inertia(q)[1][: robot.nb, robot.nb:] @ v for q, v in zip(motion.q, motion.qd, strict=True)],
         axis=1))), 1e-300)
+    # the base's own motion: its pose differences over each step, at the step's midpoint (O(dt^2))
+    steps = [robot.momentum_of_twist(pin.interpolate(robot.root, b0, b1, 0.5), 0.5 * (q0 + q1),
+                                     pin.difference(robot.root, b0, b1) / motion.dt, v)
+             for b0, b1, q0, q1, v in zip(B[:-1], B[1:], motion.q[:-1], motion.q[1:], motion.qd[:-1], strict=True)]
     return {"displacement": float(np.linalg.norm(B[-1, :lin] - B[0, :lin])),
             "attitude_change": float(abs(att[-1])), "max_attitude_excursion": float(np.max(np.abs(att))),
             "peak_rate": float(rate.max()),
-            "max_momentum_deviation": float(np.max(np.linalg.norm(h, axis=1)) / imparted)}
+            "max_momentum_deviation": float(np.max(np.linalg.norm(h, axis=1)) / imparted),
+            "max_momentum_deviation_integrated": float(np.max(np.linalg.norm(steps, axis=1)) / imparted)}
 
 
 def base_metrics(robot: ArmModel, motion: Motion) -> dict[str, dict[str, float]]:

@@ -25,6 +25,7 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from .exceptions import ConfigError
 from .floating import BaseSpec, FloatingArm
@@ -84,6 +85,8 @@ def free_base(sec: dict[str, Any], arm: Robot, gravity_given: list[float] | None
     alone is the base.
     """
     planar = arm.task == "xy"
+    if planar:
+        _check_planar(arm)
     root = arm.model.inertias[0]  # the root link's, as Pinocchio's URDF parser attaches it
     if (sec["mass"] is None) != (sec["inertia"] is None):
         given, missing = ("mass", "inertia") if sec["inertia"] is None else ("inertia", "mass")
@@ -116,11 +119,24 @@ def free_base(sec: dict[str, Any], arm: Robot, gravity_given: list[float] | None
     return FloatingArm(arm, spec)
 
 
+def _check_planar(arm: Robot) -> None:
+    """A planar base (an xy task) needs an arm that moves in the plane: every joint turning about z or
+    sliding in x-y, which leaves the z, roll and pitch rows of its Jacobian zero everywhere."""
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        q = np.clip(rng.uniform(-2.0, 2.0, arm.nv), arm.lower, arm.upper)
+        J6 = pin.computeJointJacobians(arm.model, arm.model.createData(), arm.to_pin(q))
+        if np.max(np.abs(J6[2:5])) > 1e-9:
+            raise ConfigError(f"robot.base: a planar base (task xy) needs an arm that moves in the x-y plane; "
+                              f"{arm.name} has joints that leave it (use task xyz or pose for a 6-DOF free-flyer)")
+
+
 def base_echo(robot: Robot) -> dict[str, Any]:
     """The section as resolved, for result.json."""
     if not isinstance(robot, FloatingArm):
         return {"type": "fixed"}
     s = robot.base_spec
-    own = {"mass": s.mass, "inertia": s.inertia.tolist(), "com": s.com.tolist()} if s.mass > 0 else {}
-    return {"type": "free", **own, "size": list(s.size), "pose": s.pose.tolist(),
-            "total_mass": float(robot.fmodel.inertias[1].mass)}  # with the URDF's root link
+    m = s.inertia
+    own = {"mass": s.mass, "inertia": [float(v) for v in (m[0, 0], m[1, 1], m[2, 2], m[0, 1], m[0, 2], m[1, 2])],
+           "com": s.com.tolist()} if s.mass > 0 else {}  # the URDF's root link alone: nothing of its own
+    return {"type": "free", **own, "size": list(s.size), "pose": s.pose.tolist()}

@@ -61,6 +61,10 @@ def run_compare(
     for cfg in loaded:
         for name in planners:
             cfg.settings(name)
+        if not get_cost(cost).available(cfg.robot):  # refused before any planning: e.g. torques on a free base
+            where = f"{cfg.source}: " if cfg.source else ""
+            raise ConfigError(f"{where}--cost {cost}: not available on {cfg.robot.name} with this base "
+                              f"({'a free' if hasattr(cfg.robot, 'base_velocity_map') else 'a fixed'} one)")
     names = _unique_names(loaded)
     rows, results = [], {}
     total, done = len(loaded) * len(planners), 0

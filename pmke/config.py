@@ -21,6 +21,7 @@ Relative paths resolve against the config file's folder.
 from __future__ import annotations
 
 import dataclasses
+from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path, PurePath
 from typing import Any
@@ -28,7 +29,9 @@ from typing import Any
 import numpy as np
 
 from .basesection import base_echo, base_section, free_base
+from .costs import get_cost
 from .exceptions import ConfigError, PmkeError, SettingsError, did_you_mean
+from .floating import FloatingArm
 from .motors import motors_from_section
 from .pathfiles import SAMPLES_KEYS, sampled_duration, sampled_path
 from .paths import TimedPath, build_geometry
@@ -191,8 +194,15 @@ def config_from_dict(raw: Any, base: Path | None = None, source: Path | None = N
     check_model(robot, q_init)
     path = sampled_path(psec, robot, q_init) if psec["type"] == "samples" else _path(psec, robot, q_init)
     cfg = Config(robot, path, q_init, name, dt, {}, source, sections)
-    cfg.settings(name)  # the config's own planner must be runnable as written
-    check_reachable(robot, path, q_init, dt)
+    own = cfg.settings(name)  # the config's own planner must be runnable as written
+    cost = getattr(own, "cost", None)
+    if cost is not None and not get_cost(cost).available(robot):
+        kind = "a free" if isinstance(robot, FloatingArm) else "a fixed"
+        raise ConfigError(f"planner.{name}.cost: {cost} is not available on {robot.name} with {kind} base")
+    # on a free base the check's IK steps take J* (cheap; the check is approximate there anyway: each
+    # sample's base is reached along a straight joint segment from q_init)
+    with robot.approximate() if isinstance(robot, FloatingArm) else nullcontext():
+        check_reachable(robot, path, q_init, dt)
     reason = PLANNERS[name].supports(robot)
     if reason:
         raise ConfigError(f"planner.name: {reason}")

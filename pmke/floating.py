@@ -28,6 +28,8 @@ x, y, cos, sin; free-flyer: x, y, z and a quaternion x, y, z, w).
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from dataclasses import dataclass
 
 import numpy as np
@@ -89,6 +91,7 @@ class FloatingArm(Robot):
         self.fdata = self.fmodel.createData()
         self.fee = _frame_id(self.fmodel, arm.ee_frame)
         self.nqb = self.root.nq
+        self._exact_far = True
         self._gcache: tuple[bytes, np.ndarray, np.ndarray] | None = None
         self.start(np.zeros(self.nv))
 
@@ -155,7 +158,7 @@ class FloatingArm(Robot):
         J6 = pin.computeFrameJacobian(self.fmodel, self.fdata, self.full(b, q), self.fee, _LWA)
         pin.updateFramePlacement(self.fmodel, self.fdata, self.fee)
         placement = pin.SE3(self.fdata.oMf[self.fee])
-        if np.max(np.abs(np.asarray(q, float) - self.q_anchor)) <= SHORT:
+        if not self._exact_far or np.max(np.abs(np.asarray(q, float) - self.q_anchor)) <= SHORT:
             B = self._inertia(q)[0]
         else:
             B = np.array([pin.difference(self.root, self.base_at(q - e), self.base_at(q + e)) / (2 * _FD)
@@ -222,6 +225,21 @@ class FloatingArm(Robot):
         v = np.concatenate([self._inertia(q)[0] @ qd, qd])
         h = pin.computeCentroidalMomentum(self.fmodel, self.fdata, self.full(b, q), v)
         return np.concatenate([h.linear, h.angular])
+
+    def momentum_of_twist(self, b: np.ndarray, q: np.ndarray, twist: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """The system's momentum (as :meth:`momentum`) with a given base twist (its own frame)."""
+        h = pin.computeCentroidalMomentum(self.fmodel, self.fdata, self.full(b, q), np.concatenate([twist, qd]))
+        return np.concatenate([h.linear, h.angular])
+
+    @contextmanager
+    def approximate(self) -> Iterator[None]:
+        """Within: ``kinematics`` gives ``J*`` everywhere, not the segment's exact derivative (cheap: a reach
+        check's Gauss-Newton converges on it all the same)."""
+        self._exact_far, before = False, self._exact_far
+        try:
+            yield
+        finally:
+            self._exact_far = before
 
     def describe(self) -> dict:
         out = super().describe()

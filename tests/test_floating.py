@@ -128,7 +128,11 @@ def test_momentum_is_conserved_and_the_centre_of_mass_stays(name, planner):
     r = _plan(name, planner)
     assert r.ok, r.status_reason
     robot, m = _config(name).robot, r.motion
+    # the planner's base twist G(q) qd against Pinocchio's centroidal momentum, at every sample
     assert r.metrics["base"]["max_momentum_deviation"] < 1e-9
+    # and the base's integrated poses, differenced over each step: up to ~1e-4 at the steps leaving and
+    # reaching rest, ~1e-10 at the median
+    assert r.metrics["base"]["max_momentum_deviation_integrated"] < 1e-3
     data = robot.fmodel.createData()
     com = np.array([pin.centerOfMass(robot.fmodel, data, robot.full(b, q)) for b, q in zip(m.base, m.q,
                                                                                             strict=True)])
@@ -274,3 +278,84 @@ def test_base_orientation_stays_a_unit_rotation(name):
     base = _plan(name, "lsv").motion.base
     rot = base[:, 2:4] if base.shape[1] == 4 else base[:, 3:7]
     np.testing.assert_allclose(np.linalg.norm(rot, axis=1), 1.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("base", [{"type": "free", "mass": 10.0, "inertia": [0.15], "com": [-0.15, 0.0, 0.0]},
+                                  {"type": "free", "mass": 10.0, "inertia": [0.1, 0.2, 0.15, 0.01, 0.0, 0.0]}])
+def test_the_echoed_free_base_config_reproduces_the_run(base):
+    import yaml
+
+    raw = yaml.safe_load((SPACE / "sim1_free.yaml").read_text())
+    raw["robot"]["urdf"] = str(ROOT / "robots" / "space3dof.urdf")
+    raw["robot"]["base"] = base
+    r = pmke.plan(pmke.config_from_dict(raw), "lsv")
+    again = pmke.plan(pmke.config_from_dict({k: v for k, v in r.config.items() if k != "steps"}), "lsv")
+    np.testing.assert_array_equal(again.motion.q, r.motion.q)
+    np.testing.assert_array_equal(again.motion.base, r.motion.base)
+
+
+def test_a_root_link_base_echo_reloads_to_the_same_base():
+    raw = {"robot": {"name": "panda", "ee_frame": "panda_hand_tcp", "task": "xyz",
+                     "q_init": [0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5707, 0.785398], "base": {"type": "free"}},
+           "path": {"type": "line", "direction": [0.0, 1.0, 0.0], "length": 0.05, "duration": 2.0},
+           "planner": {"name": "lsv", "dt": 0.01}}
+    r = pmke.plan(pmke.config_from_dict(raw), "lsv")
+    again = pmke.plan(pmke.config_from_dict({k: v for k, v in r.config.items() if k != "steps"}), "lsv")
+    np.testing.assert_array_equal(again.motion.base, r.motion.base)
+
+
+def test_mount_reactions_follow_the_robots_gravity():
+    cfg = pmke.load_config(ROOT / "configs" / "arms" / "panda_line.yaml")
+    r = pmke.plan(cfg, "lsv")
+    from pmke.basemetrics import reaction_summary
+
+    on_earth = reaction_summary(cfg.robot, r.motion)["peak_force"]
+    cfg.robot.set_gravity(np.zeros(3))
+    in_space = reaction_summary(cfg.robot, r.motion)["peak_force"]
+    cfg.robot.set_gravity(np.array([0.0, 0.0, -9.81]))
+    assert in_space < 0.1 * on_earth
+
+
+def test_weighted_sum_weights_take_exponents():
+    assert pmke.get_cost("kinetic_energy + 1e+2 * base_rate").name == "1 * kinetic_energy + 100 * base_rate"
+
+
+def _free_run(tmp_path, edit):
+    import yaml
+
+    raw = yaml.safe_load((SPACE / "sim1_free.yaml").read_text())
+    raw["robot"]["urdf"] = str(ROOT / "robots" / "space3dof.urdf")
+    edit(raw)
+    path = tmp_path / "run.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    return path
+
+
+def test_base_rate_alone_is_refused_in_one_line(tmp_path, cli, one_line_error):
+    path = _free_run(tmp_path, lambda r: r["planner"].update(name="wpinv", wpinv={"cost": "base_rate"}))
+    one_line_error(cli("run", str(path), "--out", str(tmp_path / "o")), "planner.wpinv.cost", "semidefinite")
+
+
+def test_a_torque_cost_on_a_free_base_is_refused_in_one_line(tmp_path, cli, one_line_error):
+    path = _free_run(tmp_path, lambda r: r["planner"].update(pmke={"cost": "torque"}))
+    one_line_error(cli("run", str(path), "--out", str(tmp_path / "o")), "planner.pmke.cost", "free base")
+    proc = cli("compare", str(SPACE / "sim1_free.yaml"), "--planners", "lsv", "--cost", "torque",
+               "--out", str(tmp_path / "c"))
+    one_line_error(proc, "--cost torque", "sim1_free.yaml")
+    assert not (tmp_path / "c").exists()
+
+
+def test_a_planar_base_needs_a_planar_arm(tmp_path, cli, one_line_error):
+    import yaml
+
+    raw = yaml.safe_load((SPACE / "panda_free.yaml").read_text())
+    raw["robot"]["task"] = "xy"
+    path = tmp_path / "run.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    one_line_error(cli("run", str(path), "--out", str(tmp_path / "o")), "robot.base", "x-y plane")
+
+
+def test_kinematics_after_a_plan_see_the_base_where_it_began():
+    cfg = _config("sim1_free")
+    pmke.plan(cfg, "lsv")
+    np.testing.assert_allclose(cfg.robot.forward(cfg.q_init), cfg.path.sample(np.array([0.0]))[0][0], atol=1e-12)

@@ -75,12 +75,15 @@ class Cost(ABC):
 
 
 class VelocityMetricCost(Cost):
-    """``L = 1/2 v^T W(q) v`` for a symmetric positive definite metric ``W(q)``.
+    """``L = 1/2 v^T W(q) v`` for a symmetric positive definite metric ``W(q)`` (``definite`` False: only
+    semidefinite, usable only in a weighted sum with a definite cost).
 
     Such a cost also has an instantaneous minimiser under ``J v = xd``, the
     ``W``-weighted pseudoinverse, and a constant-speed transition cost, which the
     self-motion sweep uses.
     """
+
+    definite: ClassVar[bool] = True
 
     @abstractmethod
     def metric(self, model: ArmModel, q: np.ndarray) -> np.ndarray:
@@ -160,6 +163,7 @@ class WeightedSum(VelocityMetricCost):
 
     def __init__(self, terms: list[tuple[float, VelocityMetricCost]], name: str) -> None:
         self.terms, self.name = terms, name
+        self.definite = any(w > 0 and c.definite for w, c in terms)
         self.unit, self.rate_unit = terms[0][1].unit, terms[0][1].rate_unit
 
     def available(self, model: ArmModel) -> bool:
@@ -176,7 +180,7 @@ class WeightedSum(VelocityMetricCost):
 def weighted_sum(text: str) -> WeightedSum:
     """The cost a ``"w1 * name1 + w2 * name2"`` string names; UnknownCost with the term at fault."""
     terms = []
-    for part in text.split("+"):
+    for part in re.split(r"(?<![0-9.][eE])\+", text):  # not the + of an exponent, 1e+2
         m = _TERM.match(part)
         if not m:
             raise UnknownCost(f"cost '{text}': cannot read the term '{part.strip()}' (write [weight *] name)")

@@ -60,6 +60,7 @@ class BaseRate(VelocityMetricCost):
     name = "base_rate"
     unit = "rad^2/s"
     rate_unit = "rad^2/s^2"
+    definite = False  # joint motions that do not turn the base cost nothing
 
     def available(self, model: ArmModel) -> bool:
         return hasattr(model, "base_velocity_map")

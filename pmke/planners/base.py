@@ -129,4 +129,5 @@ def run_tracking(
     if floating:
         motion.base = base
         motion.base_velocity = np.array([model.base_velocity_map(qi) @ v for qi, v in zip(q, qd, strict=True)])
+        model.start(q_init)  # back at the start: kinematics after a plan see the base where it began
     return motion

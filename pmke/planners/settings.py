@@ -33,7 +33,7 @@ def _between(lo: int, hi: int):
     return lambda v: None if lo <= v <= hi else f"must be between {lo} and {hi} (got {v})"
 
 
-def _known_cost(v: str) -> str | None:
+def _named_cost(v: str) -> str | None:
     if v in COSTS:
         return None
     if "+" in v or "*" in v:  # a weighted sum of costs of the velocities
@@ -43,6 +43,16 @@ def _known_cost(v: str) -> str | None:
             return str(exc)
         return None
     return f"'{v}' is not one of {', '.join(COSTS)} (or a weighted sum, e.g. kinetic_energy + 10 * base_rate)"
+
+
+def _known_cost(v: str) -> str | None:
+    problem = _named_cost(v)
+    if problem is None:
+        c = get_cost(v)
+        if isinstance(c, VelocityMetricCost) and not c.definite:
+            return (f"'{v}' is only semidefinite (joint motions that do not turn the base cost nothing): add a "
+                    f"definite cost, e.g. kinetic_energy + 10 * base_rate")
+    return problem
 
 
 def _metric_cost(v: str) -> str | None:

@@ -12,7 +12,8 @@ J s. A cost of the torques (:mod:`pmke.costs.dynamic`) is integrated on the
 prediction spline the tracker will follow (:mod:`~pmke.planners.splinecost`: its
 torques at Gauss points, the spline's speed ``v0`` and acceleration ``a0`` at t0
 the arm's), since second differences of samples dT apart see the accelerations
-far too coarsely (docs/costs.md); ``torque_model: samples`` keeps that first
+far too coarsely (docs/costs.md); ``torque_model`` ``samples`` (PMKE's setting
+``torque_window: samples``) keeps that first
 version (summed over the samples, the arm's speed at t0 before the first and the
 last sample left out). Constraints: the end effector on the reference at every sample,
 ``x_ref(t0 + k dT) - x(q_k) = 0``. Derivatives are analytic: the cost's own
