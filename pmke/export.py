@@ -15,6 +15,13 @@ and after the last (what :mod:`pmke.validate` checks against the limits). With
 ``rate`` (Hz) the motion is resampled by a clamped cubic spline through the positions
 (scipy's ``CubicSpline``: at rest at both ends), velocities and accelerations its
 derivatives. A motion whose status is not ``ok`` is not exported unless asked.
+
+A motion on a free-floating base (docs/space.md) carries the base's pose too, in the world
+frame as position (m) and unit quaternion ``x, y, z, w``: CSV columns ``base.x, base.y,
+base.z, base.qx, base.qy, base.qz, base.qw``; JSON ``base_poses``, one ``{translation,
+rotation}`` per point (a key beside the JointTrajectory fields; a controller of the arm alone
+ignores it). Resampled, the base's position is interpolated linearly and its rotation by
+slerp between the planner's samples (10 ms apart by default).
 """
 
 from __future__ import annotations
@@ -25,6 +32,7 @@ from pathlib import Path
 
 import numpy as np
 from scipy.interpolate import CubicSpline
+from scipy.spatial.transform import Rotation, Slerp
 
 from .exceptions import ResultError
 from .result import load_result
@@ -44,14 +52,31 @@ def trajectory(run_dir: str | Path, rate: float | None = None, allow_invalid: bo
     t, q, qd = arrays["t"], arrays["q"], arrays["qd"]
     dt = float(t[1] - t[0])
     qdd = step_accelerations(qd, dt)
+    base = _base_poses(arrays["base"]) if "base" in arrays else None
     if rate is not None:
         if not rate > 0 or not np.isfinite(rate):
             raise ResultError(f"rate: must be a positive number of samples per second (got {rate})")
         spline = CubicSpline(t, q, axis=0, bc_type="clamped")
-        t = np.arange(0.0, t[-1] + 0.5 / rate, 1.0 / rate)
-        t = t[t <= arrays["t"][-1] + 1e-12]
+        t_new = np.arange(0.0, t[-1] + 0.5 / rate, 1.0 / rate)
+        t_new = t_new[t_new <= arrays["t"][-1] + 1e-12]
+        if base is not None:
+            position = np.column_stack([np.interp(t_new, t, base[:, k]) for k in range(3)])
+            rotation = Slerp(t, Rotation.from_quat(base[:, 3:]))(t_new).as_quat()
+            base = np.column_stack([position, rotation])
+        t = t_new
         q, qd, qdd = spline(t), spline(t, 1), spline(t, 2)
-    return {"joint_names": _joint_names(meta, folder), "t": t, "q": q, "qd": qd, "qdd": qdd}
+    out = {"joint_names": _joint_names(meta, folder), "t": t, "q": q, "qd": qd, "qdd": qdd}
+    return out if base is None else {**out, "base": base}
+
+
+def _base_poses(base: np.ndarray) -> np.ndarray:
+    """A free base's poses (Pinocchio's planar x, y, cos, sin or free-flyer x, y, z, qx, qy, qz, qw) as
+    (K, 7): position and unit quaternion x, y, z, w, world frame."""
+    if base.shape[1] == 7:
+        return base.copy()
+    half = 0.5 * np.arctan2(base[:, 3], base[:, 2])
+    zero = np.zeros(len(base))
+    return np.column_stack([base[:, 0], base[:, 1], zero, zero, zero, np.sin(half), np.cos(half)])
 
 
 def _joint_names(meta: dict, folder: Path) -> list[str]:
@@ -70,8 +95,11 @@ def to_joint_trajectory(traj: dict) -> dict:
         sec = int(np.floor(t + 1e-12))
         points.append({"positions": q.tolist(), "velocities": v.tolist(), "accelerations": a.tolist(),
                        "effort": [], "time_from_start": {"sec": sec, "nanosec": int(round((t - sec) * 1e9))}})
-    return {"header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": ""},
-            "joint_names": traj["joint_names"], "points": points}
+    out = {"header": {"stamp": {"sec": 0, "nanosec": 0}, "frame_id": ""},
+           "joint_names": traj["joint_names"], "points": points}
+    if "base" in traj:
+        out["base_poses"] = [{"translation": b[:3].tolist(), "rotation": b[3:].tolist()} for b in traj["base"]]
+    return out
 
 
 def export(run_dir: str | Path, fmt: str = "csv", out: str | Path | None = None, rate: float | None = None,
@@ -92,7 +120,11 @@ def export(run_dir: str | Path, fmt: str = "csv", out: str | Path | None = None,
     else:
         names = traj["joint_names"]
         header = ["time"] + [f"{kind}.{n}" for kind in ("position", "velocity", "acceleration") for n in names]
-        rows = np.column_stack([traj["t"], traj["q"], traj["qd"], traj["qdd"]])
+        columns = [traj["t"], traj["q"], traj["qd"], traj["qdd"]]
+        if "base" in traj:
+            header += [f"base.{c}" for c in ("x", "y", "z", "qx", "qy", "qz", "qw")]
+            columns.append(traj["base"])
+        rows = np.column_stack(columns)
         text = ",".join(header) + "\n" + "\n".join(",".join(repr(float(v)) for v in r) for r in rows) + "\n"
     tmp = target.with_name(f".{target.name}.tmp")
     tmp.write_text(text)

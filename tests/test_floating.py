@@ -359,3 +359,23 @@ def test_kinematics_after_a_plan_see_the_base_where_it_began():
     cfg = _config("sim1_free")
     pmke.plan(cfg, "lsv")
     np.testing.assert_allclose(cfg.robot.forward(cfg.q_init), cfg.path.sample(np.array([0.0]))[0][0], atol=1e-12)
+
+
+def test_export_writes_the_free_base_pose(tmp_path):
+    r = _plan("sim3_free", "lsv")
+    folder = r.save(tmp_path / "lsv")
+    csv = pmke.export(folder, "csv")
+    header = csv.read_text().splitlines()[0].split(",")
+    table = np.loadtxt(csv, delimiter=",", skiprows=1)
+    col = {h: table[:, i] for i, h in enumerate(header)}
+    yaw = np.arctan2(r.motion.base[:, 3], r.motion.base[:, 2])
+    np.testing.assert_allclose(col["base.x"], r.motion.base[:, 0], atol=1e-15)
+    np.testing.assert_allclose(col["base.qz"], np.sin(yaw / 2), atol=1e-15)
+    np.testing.assert_allclose(col["base.qw"], np.cos(yaw / 2), atol=1e-15)
+    import json
+
+    resampled = json.loads(pmke.export(folder, "json", tmp_path / "t.json", rate=25.0).read_text())
+    poses = resampled["base_poses"]
+    assert len(poses) == len(resampled["points"]) == 251
+    q = np.array(poses[100]["rotation"])  # t = 4 s, a sample of the planner's too
+    assert 2 * np.arctan2(q[2], q[3]) == pytest.approx(yaw[400], abs=1e-12)
