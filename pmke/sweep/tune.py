@@ -68,7 +68,7 @@ def tune(source: str | Path, out: str | Path, ranges: dict[str, list] | None = N
                                 grid={k: ranges[k.removeprefix("planner.pmke.")] for k in keys},
                                 combos=[{f"planner.pmke.{k}": v for k, v in c.items()} for c in combos])
     res = run_sweep(sweep, out, **run)
-    best, tuned_costs = _best(res.rows, keys, cost)
+    best, tuned_costs = _best(res.rows, keys, cost, Path(out) / "results.parquet")
     settings = {k.removeprefix("planner.pmke."): _plain(k, v) for k, v in zip(keys, best, strict=True)}
     references = {p: _relative(res.rows, tuned_costs, p, cost) for p in refs}
     # A run file gets its tuned copy; many paths, the planner section to merge into their configs.
@@ -112,11 +112,11 @@ def _wpinv_minimises(cfg: Any, cost: str) -> bool:
         return False
 
 
-def _best(rows: Any, keys: list[str], cost: str) -> tuple[tuple, Any]:
+def _best(rows: Any, keys: list[str], cost: str, table: Path) -> tuple[tuple, Any]:
     """The best setting's values, and its cost on each path (a Series indexed by config)."""
     pm = rows[(rows["planner"] == "pmke") & (rows["status"] == "ok")].copy()
     if pm.empty:
-        raise SweepError("tune: no PMKE setting gave a valid motion; see summary.md")
+        raise SweepError(f"tune: no PMKE setting gave a valid motion; {table} has each run's status and message")
     col = f"cost.{cost}"
     pm["score"] = pm[col] / pm.groupby("config")[col].transform("min")
     ranked = pm.groupby(keys).agg(valid=("score", "size"), score=("score", "median"))
