@@ -61,7 +61,7 @@ def tune(source: str | Path, out: str | Path, ranges: dict[str, list] | None = N
     if not combos:
         raise SweepError("tune: no combination of the ranges is a valid PMKE setting on every path")
     refs = ["pmke_paper", *(["wpinv"] if _wpinv_minimises(cfgs[0], cost) else []),
-            *(["global"] if with_global else [])]
+            *(["global"] if with_global and not PLANNERS["global"].supports(cfgs[0].robot) else [])]
     keys = [f"planner.pmke.{k}" for k in ranges]
     sweep = dataclasses.replace(base, source=path, planners=["pmke", *refs], baseline="pmke_paper", cost=cost,
                                 samples=None,
