@@ -22,7 +22,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .floating import FloatingArm
+from .floating import FloatingArm, angular_rate, attitude, mounted
 from .model import ArmModel
 from .motion import Motion
 from .validate import accelerations
@@ -33,10 +33,7 @@ def _mount(robot: ArmModel) -> tuple[pin.Model, pin.Data]:
     kept = getattr(robot, "_pmke_mount", None)
     g = np.asarray(robot.gravity, float)
     if kept is None or not np.array_equal(kept[0].gravity.linear, g):
-        base = pin.Model()
-        jid = base.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), "mount")
-        fid = base.addFrame(pin.Frame("mount", jid, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
-        model = pin.appendModel(base, robot.model, fid, pin.SE3.Identity())
+        model = mounted(robot.model, pin.JointModelFreeFlyer(), "mount")[1]
         model.gravity = pin.Motion(g, np.zeros(3))
         kept = (model, model.createData())
         robot._pmke_mount = kept
@@ -61,23 +58,12 @@ def reaction_summary(robot: ArmModel, motion: Motion) -> dict[str, float]:
             "force_impulse": float(np.sum(f[:-1]) * motion.dt), "torque_impulse": float(np.sum(tau[:-1]) * motion.dt)}
 
 
-def base_attitude(robot: FloatingArm, motion: Motion) -> np.ndarray:
-    """The base's rotation from its pose at t = 0, rad, at every sample: the yaw (unwrapped) of a planar
-    base, the angle of ``R_0^T R(t)`` of a free-flyer."""
-    B = motion.base
-    if robot.base_spec.kind == "planar":
-        yaw = np.unwrap(np.arctan2(B[:, 3], B[:, 2]))
-        return yaw - yaw[0]
-    R0 = pin.Quaternion(B[0, 3:7]).toRotationMatrix()
-    return np.array([np.linalg.norm(pin.log3(R0.T @ pin.Quaternion(b[3:7]).toRotationMatrix())) for b in B])
-
-
 def base_summary(robot: FloatingArm, motion: Motion) -> dict[str, float]:
     """The free base's motion and the momentum check (see the module docstring)."""
     B, V = motion.base, motion.base_velocity
-    att = base_attitude(robot, motion)
+    att = attitude(B)
     lin = 2 if robot.base_spec.kind == "planar" else 3
-    rate = np.abs(V[:, 2]) if robot.base_spec.kind == "planar" else np.linalg.norm(V[:, 3:], axis=1)
+    rate = angular_rate(V)
     h = np.array([robot.momentum(b, q, v) for b, q, v in zip(B, motion.q, motion.qd, strict=True)])
     imparted = max(float(np.max(np.linalg.norm(
         [robot._inertia(q)[1][: robot.nb, robot.nb:] @ v for q, v in zip(motion.q, motion.qd, strict=True)],

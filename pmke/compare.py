@@ -15,6 +15,7 @@ from .api import as_config, plan
 from .config import Config
 from .costs import get_cost
 from .exceptions import ConfigError, PmkeError
+from .floating import is_floating
 from .output import staged
 from .planners import Progress, planner_class
 from .result import Result, write_folder
@@ -64,7 +65,7 @@ def run_compare(
         if not get_cost(cost).available(cfg.robot):  # refused before any planning: e.g. torques on a free base
             where = f"{cfg.source}: " if cfg.source else ""
             raise ConfigError(f"{where}--cost {cost}: not available on {cfg.robot.name} with this base "
-                              f"({'a free' if hasattr(cfg.robot, 'base_velocity_map') else 'a fixed'} one)")
+                              f"({'a free' if is_floating(cfg.robot) else 'a fixed'} one)")
     names = _unique_names(loaded)
     rows, results = [], {}
     total, done = len(loaded) * len(planners), 0

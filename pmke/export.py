@@ -35,6 +35,7 @@ from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation, Slerp
 
 from .exceptions import ResultError
+from .floating import xyz_quaternion
 from .result import load_result
 from .robot import load_robot
 from .validate import step_accelerations
@@ -52,7 +53,7 @@ def trajectory(run_dir: str | Path, rate: float | None = None, allow_invalid: bo
     t, q, qd = arrays["t"], arrays["q"], arrays["qd"]
     dt = float(t[1] - t[0])
     qdd = step_accelerations(qd, dt)
-    base = _base_poses(arrays["base"]) if "base" in arrays else None
+    base = xyz_quaternion(arrays["base"]) if "base" in arrays else None
     if rate is not None:
         if not rate > 0 or not np.isfinite(rate):
             raise ResultError(f"rate: must be a positive number of samples per second (got {rate})")
@@ -67,16 +68,6 @@ def trajectory(run_dir: str | Path, rate: float | None = None, allow_invalid: bo
         q, qd, qdd = spline(t), spline(t, 1), spline(t, 2)
     out = {"joint_names": _joint_names(meta, folder), "t": t, "q": q, "qd": qd, "qdd": qdd}
     return out if base is None else {**out, "base": base}
-
-
-def _base_poses(base: np.ndarray) -> np.ndarray:
-    """A free base's poses (Pinocchio's planar x, y, cos, sin or free-flyer x, y, z, qx, qy, qz, qw) as
-    (K, 7): position and unit quaternion x, y, z, w, world frame."""
-    if base.shape[1] == 7:
-        return base.copy()
-    half = 0.5 * np.arctan2(base[:, 3], base[:, 2])
-    zero = np.zeros(len(base))
-    return np.column_stack([base[:, 0], base[:, 1], zero, zero, zero, np.sin(half), np.cos(half)])
 
 
 def _joint_names(meta: dict, folder: Path) -> list[str]:

@@ -80,13 +80,8 @@ class FloatingArm(Robot):
         self.__dict__.update(arm.__dict__)  # joints, limits, task, URDF and the cost settings
         self.arm, self.base_spec, self.nb = arm, spec, spec.nb
         root = pin.JointModelPlanar() if spec.kind == "planar" else pin.JointModelFreeFlyer()
-        base = pin.Model()
-        jid = base.addJoint(0, root, pin.SE3.Identity(), "floating_base")
-        if spec.mass > 0:  # appendModel adds the arm's root link to this body
-            base.appendBodyToJoint(jid, pin.Inertia(spec.mass, spec.com, spec.inertia), pin.SE3.Identity())
-        fid = base.addFrame(pin.Frame("floating_base", jid, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
-        self.root = pin.Model(base)  # the root joint alone: pose arithmetic
-        self.fmodel = pin.appendModel(base, arm.model, fid, pin.SE3.Identity())
+        body = pin.Inertia(spec.mass, spec.com, spec.inertia) if spec.mass > 0 else None
+        self.root, self.fmodel = mounted(arm.model, root, "floating_base", body)
         self.fmodel.gravity = pin.Motion.Zero()
         self.fdata = self.fmodel.createData()
         self.fee = _frame_id(self.fmodel, arm.ee_frame)
@@ -187,10 +182,7 @@ class FloatingArm(Robot):
         """
         G, _ = self._inertia(q)
         a = np.asarray(a, float)
-        A = np.concatenate([G @ a, a])
-        qf = self.full(pin.neutral(self.root), q)
-        dtau_dq, _, _ = pin.computeRNEADerivatives(self.fmodel, self.fdata, qf, np.zeros(self.fmodel.nv), A)
-        D = dtau_dq[:, self.nb:]
+        D = self._inertia_product_derivative(q, np.concatenate([G @ a, a]))
         return self.mass_matrix(q), D[self.nb:] + G.T @ D[: self.nb]
 
     def _inertia_product_derivative(self, q: np.ndarray, A: np.ndarray) -> np.ndarray:
@@ -222,9 +214,7 @@ class FloatingArm(Robot):
     def momentum(self, b: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """The system's linear and angular momentum about its centre of mass (world frame), from
         Pinocchio's centroidal momentum with the base's twist ``G(q) qd``: (6,), kg m/s and kg m^2/s."""
-        v = np.concatenate([self._inertia(q)[0] @ qd, qd])
-        h = pin.computeCentroidalMomentum(self.fmodel, self.fdata, self.full(b, q), v)
-        return np.concatenate([h.linear, h.angular])
+        return self.momentum_of_twist(b, q, self._inertia(q)[0] @ qd, qd)
 
     def momentum_of_twist(self, b: np.ndarray, q: np.ndarray, twist: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """The system's momentum (as :meth:`momentum`) with a given base twist (its own frame)."""
@@ -247,6 +237,43 @@ class FloatingArm(Robot):
         out["base"] = {"type": "free", "kind": s.kind, "mass": s.mass, "inertia": s.inertia.tolist(),
                        "pose": s.pose.tolist()}
         return out
+
+
+def mounted(arm: pin.Model, root: pin.JointModel, name: str, body: pin.Inertia | None = None
+            ) -> tuple[pin.Model, pin.Model]:
+    """``arm`` on a ``root`` joint carrying ``body`` (Pinocchio's ``appendModel`` adds the arm's root link to
+    it): the root joint alone (pose arithmetic) and the whole model."""
+    base = pin.Model()
+    jid = base.addJoint(0, root, pin.SE3.Identity(), name)
+    if body is not None:
+        base.appendBodyToJoint(jid, body, pin.SE3.Identity())
+    fid = base.addFrame(pin.Frame(name, jid, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+    return pin.Model(base), pin.appendModel(base, arm, fid, pin.SE3.Identity())
+
+
+def xyz_quaternion(base: np.ndarray) -> np.ndarray:
+    """Base poses (K, 4: planar x, y, cos, sin; or K, 7: free-flyer) as position and unit quaternion
+    x, y, z, w, (K, 7), world frame."""
+    if base.shape[1] == 7:
+        return np.array(base, float)
+    half = 0.5 * np.arctan2(base[:, 3], base[:, 2])
+    zero = np.zeros(len(base))
+    return np.column_stack([base[:, 0], base[:, 1], zero, zero, zero, np.sin(half), np.cos(half)])
+
+
+def attitude(base: np.ndarray) -> np.ndarray:
+    """The base's rotation from its first pose, rad, at every pose: a planar base's signed yaw (unwrapped),
+    a free-flyer's angle of ``R_0^T R(t)``."""
+    if base.shape[1] == 4:
+        yaw = np.unwrap(np.arctan2(base[:, 3], base[:, 2]))
+        return yaw - yaw[0]
+    R0 = pin.Quaternion(base[0, 3:7]).toRotationMatrix()
+    return np.array([np.linalg.norm(pin.log3(R0.T @ pin.Quaternion(b[3:7]).toRotationMatrix())) for b in base])
+
+
+def angular_rate(twists: np.ndarray) -> np.ndarray:
+    """The base's angular rate, rad/s, from its twists (K, 3 planar or K, 6 free-flyer, own frame)."""
+    return np.abs(twists[:, 2]) if twists.shape[1] == 3 else np.linalg.norm(twists[:, 3:], axis=1)
 
 
 def is_floating(model: object) -> bool:

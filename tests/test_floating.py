@@ -8,6 +8,7 @@ from functools import cache
 import numpy as np
 import pinocchio as pin
 import pytest
+import yaml
 from conftest import ROOT
 
 import pmke
@@ -31,10 +32,14 @@ TWO_LINK = f"""<robot name="two_link">
 </robot>"""
 
 
-def _two_link(tmp_path, yaw: float = 0.0) -> FloatingArm:
+def _two_link_urdf(tmp_path) -> str:
     path = tmp_path / "two_link.urdf"
     path.write_text(TWO_LINK)
-    arm = pmke.load_robot(str(path), "ee", "xy")
+    return str(path)
+
+
+def _two_link(tmp_path, yaw: float = 0.0) -> FloatingArm:
+    arm = pmke.load_robot(_two_link_urdf(tmp_path), "ee", "xy")
     return FloatingArm(arm, BaseSpec("planar", M0, np.diag([I0, I0, I0]), np.zeros(3), (0.2, 0.2, 0.1),
                                      np.array([0.3, -0.2, yaw])))
 
@@ -79,10 +84,9 @@ def test_generalized_jacobian_is_the_closed_form_of_a_two_link_arm(tmp_path, yaw
 
 def test_base_yaw_along_a_motion_is_the_integral_of_the_closed_form(tmp_path):
     """Angular momentum conserved: the base turns by the line integral of -b/a along the joints' path."""
-    robot = _two_link(tmp_path)
     q0 = np.array([0.4, 0.9])
     cfg = pmke.config_from_dict({
-        "robot": {"urdf": str(tmp_path / "two_link.urdf"), "ee_frame": "ee", "task": "xy", "q_init": q0.tolist(),
+        "robot": {"urdf": _two_link_urdf(tmp_path), "ee_frame": "ee", "task": "xy", "q_init": q0.tolist(),
                   "base": {"type": "free", "mass": M0, "inertia": [I0], "pose": [0.3, -0.2, 0.0]}},
         "path": {"type": "line", "direction": [-1.0, 0.3], "length": 0.2, "duration": 4.0},
         "planner": {"name": "lsv", "dt": 0.01}})
@@ -95,7 +99,6 @@ def test_base_yaw_along_a_motion_is_the_integral_of_the_closed_form(tmp_path):
         expected.append(expected[-1] + np.trapezoid(rates, s))
     assert abs(yaw[-1] - yaw[0]) > 1e-3  # the base did turn
     np.testing.assert_allclose(yaw - yaw[0], expected, atol=1e-9)
-    del robot
 
 
 @pytest.mark.parametrize("name", ["space3dof", "panda"])
@@ -120,6 +123,23 @@ def _plan(name: str, planner: str) -> pmke.Result:
 
 CONFIGS = sorted(p.stem for p in SPACE.glob("*.yaml"))
 FREE_PLANNERS = ("lsv", "wpinv", "pmke")
+
+
+def _space_raw(name: str = "sim1_free") -> dict:
+    """A configs/space run file as a mapping, its URDF path made absolute (it leaves its folder)."""
+    raw = yaml.safe_load((SPACE / f"{name}.yaml").read_text())
+    if "urdf" in raw["robot"]:
+        raw["robot"]["urdf"] = str(ROOT / "robots" / "space3dof.urdf")
+    return raw
+
+
+def _free_run(tmp_path, edit, name: str = "sim1_free"):
+    """``name``'s run file edited by ``edit(raw)``, written to tmp_path/run.yaml."""
+    raw = _space_raw(name)
+    edit(raw)
+    path = tmp_path / "run.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    return path
 
 
 @pytest.mark.parametrize("name", CONFIGS)
@@ -234,26 +254,14 @@ BASE_CASES = {
 
 @pytest.mark.parametrize("case", list(BASE_CASES))
 def test_bad_base_sections_are_one_line(case, tmp_path, cli, one_line_error):
-    import yaml
-
     base, needles = BASE_CASES[case]
-    raw = yaml.safe_load((SPACE / "sim1_free.yaml").read_text())
-    raw["robot"]["urdf"] = str(ROOT / "robots" / "space3dof.urdf")
-    raw["robot"]["base"] = base
-    path = tmp_path / "run.yaml"
-    path.write_text(yaml.safe_dump(raw))
+    path = _free_run(tmp_path, lambda raw: raw["robot"].update(base=base))
     one_line_error(cli("run", str(path), "--out", str(tmp_path / "o")), *needles)
     assert not (tmp_path / "o").exists()
 
 
 def test_gravity_with_a_free_base_is_one_line(tmp_path, cli, one_line_error):
-    import yaml
-
-    raw = yaml.safe_load((SPACE / "sim1_free.yaml").read_text())
-    raw["robot"]["urdf"] = str(ROOT / "robots" / "space3dof.urdf")
-    raw["robot"]["gravity"] = [0.0, 0.0, -9.81]
-    path = tmp_path / "run.yaml"
-    path.write_text(yaml.safe_dump(raw))
+    path = _free_run(tmp_path, lambda raw: raw["robot"].update(gravity=[0.0, 0.0, -9.81]))
     one_line_error(cli("run", str(path), "--out", str(tmp_path / "o")), "robot.gravity", "free fall")
 
 
@@ -283,10 +291,7 @@ def test_base_orientation_stays_a_unit_rotation(name):
 @pytest.mark.parametrize("base", [{"type": "free", "mass": 10.0, "inertia": [0.15], "com": [-0.15, 0.0, 0.0]},
                                   {"type": "free", "mass": 10.0, "inertia": [0.1, 0.2, 0.15, 0.01, 0.0, 0.0]}])
 def test_the_echoed_free_base_config_reproduces_the_run(base):
-    import yaml
-
-    raw = yaml.safe_load((SPACE / "sim1_free.yaml").read_text())
-    raw["robot"]["urdf"] = str(ROOT / "robots" / "space3dof.urdf")
+    raw = _space_raw()
     raw["robot"]["base"] = base
     r = pmke.plan(pmke.config_from_dict(raw), "lsv")
     again = pmke.plan(pmke.config_from_dict({k: v for k, v in r.config.items() if k != "steps"}), "lsv")
@@ -320,17 +325,6 @@ def test_weighted_sum_weights_take_exponents():
     assert pmke.get_cost("kinetic_energy + 1e+2 * base_rate").name == "1 * kinetic_energy + 100 * base_rate"
 
 
-def _free_run(tmp_path, edit):
-    import yaml
-
-    raw = yaml.safe_load((SPACE / "sim1_free.yaml").read_text())
-    raw["robot"]["urdf"] = str(ROOT / "robots" / "space3dof.urdf")
-    edit(raw)
-    path = tmp_path / "run.yaml"
-    path.write_text(yaml.safe_dump(raw))
-    return path
-
-
 def test_base_rate_alone_is_refused_in_one_line(tmp_path, cli, one_line_error):
     path = _free_run(tmp_path, lambda r: r["planner"].update(name="wpinv", wpinv={"cost": "base_rate"}))
     one_line_error(cli("run", str(path), "--out", str(tmp_path / "o")), "planner.wpinv.cost", "semidefinite")
@@ -346,12 +340,7 @@ def test_a_torque_cost_on_a_free_base_is_refused_in_one_line(tmp_path, cli, one_
 
 
 def test_a_planar_base_needs_a_planar_arm(tmp_path, cli, one_line_error):
-    import yaml
-
-    raw = yaml.safe_load((SPACE / "panda_free.yaml").read_text())
-    raw["robot"]["task"] = "xy"
-    path = tmp_path / "run.yaml"
-    path.write_text(yaml.safe_dump(raw))
+    path = _free_run(tmp_path, lambda raw: raw["robot"].update(task="xy"), "panda_free")
     one_line_error(cli("run", str(path), "--out", str(tmp_path / "o")), "robot.base", "x-y plane")
 
 

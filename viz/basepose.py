@@ -11,6 +11,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from pmke.floating import attitude, xyz_quaternion
+
 from .runs import Run
 from .scene import ee_positions, skeleton
 
@@ -20,27 +22,13 @@ def base_transforms(run: Run) -> np.ndarray | None:
     base = run.arrays.get("base")
     if base is None:
         return None
-    out = np.tile(np.eye(4), (len(base), 1, 1))
-    if base.shape[1] == 4:  # planar: x, y, cos, sin
-        c, s = base[:, 2], base[:, 3]
-        out[:, 0, 0], out[:, 0, 1], out[:, 1, 0], out[:, 1, 1] = c, -s, s, c
-        out[:, :2, 3] = base[:, :2]
-        return out
-    for i, b in enumerate(base):
-        out[i] = pin.XYZQUATToSE3(b).homogeneous
-    return out
+    return np.array([pin.XYZQUATToSE3(b).homogeneous for b in xyz_quaternion(base)])
 
 
 def base_attitude(run: Run) -> np.ndarray | None:
-    """The base's rotation from its start, rad, at every sample (a planar base's signed yaw, a free-flyer's
-    angle of ``R_0^T R(t)``), or None for a fixed base."""
-    T = base_transforms(run)
-    if T is None:
-        return None
-    if run.arrays["base"].shape[1] == 4:
-        yaw = np.unwrap(np.arctan2(T[:, 1, 0], T[:, 0, 0]))
-        return yaw - yaw[0]
-    return np.array([np.linalg.norm(pin.log3(T[0, :3, :3].T @ R)) for R in T[:, :3, :3]])
+    """The base's rotation from its start, rad, at every sample (:func:`pmke.floating.attitude`), or None."""
+    base = run.arrays.get("base")
+    return None if base is None else attitude(base)
 
 
 def base_box(run: Run) -> tuple[list[float], np.ndarray]:

@@ -21,6 +21,8 @@ import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 
+from pmke.floating import angular_rate
+
 from .basepose import base_attitude, base_outline, world_ee, world_skeleton
 from .costplots import cost_figures
 from .files import staged
@@ -213,8 +215,7 @@ def base_figure(runs: list[Run]) -> Figure | None:
     fig = Figure(figsize=(7.0, 5.5), layout="constrained")
     top, bottom = fig.subplots(2, 1, sharex=True)
     for i, r, att in floating:
-        v = r.arrays["base_velocity"]
-        rate = np.abs(v[:, 2]) if v.shape[1] == 3 else np.linalg.norm(v[:, 3:], axis=1)
+        rate = angular_rate(r.arrays["base_velocity"])
         top.plot(r.arrays["t"], att, run_style(i), color=run_color(i), lw=1.5, label=r.shown_label)
         bottom.plot(r.arrays["t"][:-1], rate[:-1], run_style(i), color=run_color(i), lw=1.5)
     planar = all(r.arrays["base"].shape[1] == 4 for _, r, _ in floating)

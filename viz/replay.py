@@ -166,7 +166,7 @@ def _draw_run(run: Run, group: meshcat.Visualizer, colour: str, ghosts: int, ani
     trace = world_ee(run)
     group["trace"].set_object(mg.Line(mg.PointsGeometry(trace.T.astype(np.float32)),
                                       mg.LineBasicMaterial(color=int(colour[1:], 16))))
-    _animate(arm, run, group, animation, stride)
+    _animate(arm, run, group, animation, stride, poses)
 
 
 class _GhostVisualizer(MeshcatVisualizer):
@@ -182,12 +182,12 @@ class _GhostVisualizer(MeshcatVisualizer):
 
 
 def _animate(arm: MeshcatVisualizer, run: Run, group: meshcat.Visualizer, animation: Animation,
-             stride: int) -> None:
-    """Record one keyframe per kept IK sample by pointing Pinocchio's display at a frame."""
+             stride: int, poses: np.ndarray | None) -> None:
+    """Record one keyframe per kept IK sample by pointing Pinocchio's display at a frame (and the arm under
+    ``poses``, a free base's transforms, where there are some)."""
     animation.default_framerate = 1.0 / (run.dt * stride)  # clips take the rate current at creation
     live = arm.viewer
     try:
-        poses = base_transforms(run)
         for f, i in enumerate(range(0, len(run.arrays["q"]), stride)):
             arm.viewer = animation.at_frame(group, f)
             arm.display(run.robot.to_pin(run.arrays["q"][i]))

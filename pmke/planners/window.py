@@ -53,7 +53,7 @@ class WindowProblem:
         self.robot, self.cost = robot, get_cost(cost)
         # a cost of the torques: on the prediction spline (speed v0 and acceleration a0 at t0,
         # rest at the end) or on the samples' differences (the first version, docs/costs.md)
-        self.spline = isinstance(self.cost, TorqueCost) and torque_model == "spline"
+        self.on_spline = isinstance(self.cost, TorqueCost) and torque_model == "spline"
         self.a0 = np.zeros(robot.nv) if a0 is None else np.asarray(a0, float)
         # a cost of the torques needs the arm's speed at t0 (rad/s); the window's last sample has no term
         self.ends = {"v_before": np.zeros(robot.nv) if v0 is None else np.asarray(v0, float), "last": False}
@@ -76,7 +76,7 @@ class WindowProblem:
     def objective(self, z: np.ndarray) -> tuple[float, np.ndarray]:
         """Scaled window cost and its gradient with respect to z."""
         Q = self.configurations(z)
-        if self.spline:
+        if self.on_spline:
             total, grad, _ = spline_terms(self.cost, self.robot, Q, self.spans, self.ends["v_before"], self.a0,
                                           hessian=False)
             return total * self.scale, grad[1:].ravel() * self.scale

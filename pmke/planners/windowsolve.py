@@ -60,7 +60,7 @@ class _Point:
         self.H2 = np.zeros((max(h - 1, 0), n, n))  # H2[k] = d2E / dq_{k+2} dq_k (costs of the torques)
         self.E = 0.0
         self.Hfull = None  # a dense Hessian of the unknowns, (h n, h n), in place of the blocks
-        if p.spline:
+        if p.on_spline:
             self.E, g, H = spline_terms(p.cost, p.robot, Q, p.spans, p.ends["v_before"], p.a0)
             self.g[:] = g
             self.Hfull = H[n:, n:]
