@@ -86,6 +86,7 @@ class FloatingArm(Robot):
         self.fdata = self.fmodel.createData()
         self.fee = _frame_id(self.fmodel, arm.ee_frame)
         self.nqb = self.root.nq
+        self._lower_indices = np.tril_indices(self.fmodel.nv, -1)
         self._exact_far = True
         self._gcache: tuple[bytes, np.ndarray, np.ndarray] | None = None
         self.start(np.zeros(self.nv))
@@ -113,7 +114,8 @@ class FloatingArm(Robot):
         if self._gcache is not None and self._gcache[0] == key:
             return self._gcache[1], self._gcache[2]
         H = pin.crba(self.fmodel, self.fdata, self.full(pin.neutral(self.root), q)).copy()
-        H = np.triu(H) + np.triu(H, 1).T
+        low = self._lower_indices
+        H[low] = H.T[low]  # crba fills the upper triangle
         G = -np.linalg.solve(H[: self.nb, : self.nb], H[: self.nb, self.nb:])
         self._gcache = (key, G, H)
         return G, H
@@ -124,18 +126,68 @@ class FloatingArm(Robot):
 
     def base_at(self, q: np.ndarray) -> np.ndarray:
         """The base pose at ``q``, reached from the anchor along the straight joint segment."""
-        d = np.asarray(q, float) - self.q_anchor
+        return self.base_from(self.b_anchor, self.q_anchor, q)
+
+    def base_from(self, b_a: np.ndarray, q_a: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """The base pose at ``q`` reached from pose ``b_a`` at joints ``q_a`` along the straight segment (the
+        module docstring's base map; the centre of mass held at the plan's start)."""
+        d = np.asarray(q, float) - q_a
         if not np.any(d):
-            return self.b_anchor.copy()
-        s, w = _GAUSS
-        twist = sum(wk / 2 * self._inertia(self.q_anchor + (sk + 1) / 2 * d)[0] @ d for sk, wk in zip(s, w,
-                                                                                                    strict=True))
+            return np.array(b_a, float)
         # unit (cos, sin) or quaternion: pin.integrate lets the norm drift over a run, and Pinocchio's
         # planar difference reads a rotation of no angle off a pair of norm 1 + 3e-9
-        b = pin.normalize(self.root, pin.integrate(self.root, self.b_anchor, twist))
-        shift = self.com0 - pin.centerOfMass(self.fmodel, self.fdata, self.full(b, q))
-        b[: 2 if self.base_spec.kind == "planar" else 3] += shift[: 2 if self.base_spec.kind == "planar" else 3]
+        b = pin.normalize(self.root, pin.integrate(self.root, b_a, self._segment_twist(q_a, d)))
+        return self._centred(b, q)
+
+    def _segment_twist(self, q_a: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """``int_0^1 G(q_a + s d) d ds`` by 3-point Gauss-Legendre: the base's twist along the segment."""
+        s, w = _GAUSS
+        return sum(wk / 2 * self._inertia(q_a + (sk + 1) / 2 * d)[0] @ d for sk, wk in zip(s, w, strict=True))
+
+    def _centred(self, b: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """``b`` shifted so that the system's centre of mass is where the plan started (zero linear momentum)."""
+        k = 2 if self.base_spec.kind == "planar" else 3
+        b = np.array(b, float)
+        b[:k] += (self.com0 - pin.centerOfMass(self.fmodel, self.fdata, self.full(b, q)))[:k]
         return b
+
+    def base_map_jacobians(self, b_a: np.ndarray, q_a: np.ndarray, q: np.ndarray
+                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Derivatives of :meth:`base_from` ``(b_a, q_a, q)``, each (nb, .), base poses perturbed in their
+        tangent (``pin.integrate``'s local twist): d/d b_a (nb x nb), d/d q_a and d/d q (nb x n).
+
+        Exact: the twist's derivative from ``d(G a)/dq`` at the Gauss points, ``pin.dIntegrate`` for
+        the rotation; the translation follows the centre of mass, ``p = c_0 - R c(q)`` with ``c`` the
+        system's centre of mass in the base frame, so ``dv = [c]x dtheta - (dc/dq) dq``.
+        """
+        d = np.asarray(q, float) - q_a
+        nb, n = self.nb, self.nv
+        Ta, Tq = np.zeros((nb, n)), np.zeros((nb, n))
+        for sk, wk in zip(*_GAUSS, strict=True):
+            s = (sk + 1) / 2
+            p = q_a + s * d
+            G = self._inertia(p)[0]
+            dGd = self.base_map_derivatives(p, d, np.zeros(nb))[0]
+            Ta += wk / 2 * (-G + (1 - s) * dGd)
+            Tq += wk / 2 * (G + s * dGd)
+        tau = self._segment_twist(q_a, d)
+        Jb = pin.dIntegrate(self.root, b_a, tau, pin.ArgumentPosition.ARG0)
+        Jt = pin.dIntegrate(self.root, b_a, tau, pin.ArgumentPosition.ARG1)
+        qn = self.full(pin.neutral(self.root), q)
+        c = pin.centerOfMass(self.fmodel, self.fdata, qn)
+        C = pin.jacobianCenterOfMass(self.fmodel, self.fdata, qn)[:, nb:]
+        if self.base_spec.kind == "planar":
+            rot, cross, C = slice(2, 3), np.array([[c[1]], [-c[0]]]), C[:2]
+        else:
+            rot, cross = slice(3, 6), pin.skew(c)
+        out = []
+        for Dx in (Jb, Jt @ Ta, Jt @ Tq):
+            D = np.zeros((nb, Dx.shape[1]))
+            D[rot] = Dx[rot]
+            D[: rot.start] = cross @ Dx[rot]
+            out.append(D)
+        out[2][: rot.start] -= C
+        return out[0], out[1], out[2]
 
     # ---- the ArmModel contract, in the inertial frame --------------------
     def frame_placement(self, q: np.ndarray) -> pin.SE3:

@@ -217,12 +217,6 @@ def test_fixed_mount_force_is_newtons_law_for_the_arms_centre_of_mass():
     assert r.metrics["reactions"]["peak_force"] == pytest.approx(np.max(np.linalg.norm(w[:, :3], axis=1)))
 
 
-def test_global_refuses_a_free_base_in_one_line(cli, one_line_error, tmp_path):
-    proc = cli("run", str(SPACE / "sim1_free.yaml"), "--planner", "global", "--out", str(tmp_path / "o"))
-    one_line_error(proc, "global", "free-floating base")
-    assert not (tmp_path / "o").exists()
-
-
 def test_free_base_is_the_urdf_root_link_or_a_body_it_rides_on():
     arm = pmke.load_robot("panda")
     root = arm.model.inertias[0]

@@ -110,24 +110,27 @@ def run_tracking(
         base = np.empty((n_steps + 1, model.nqb))
         base[0] = model.base_at(q_init)
     singular_time = None
-    for i in range(n_steps):
-        if deadline is not None and i % _CHECK_EVERY == 0 and time.perf_counter() > deadline:
-            raise DeadlineReached(f"stopped by the deadline at t = {t[i]:g} s of {t[-1]:g} s")
-        dq0 = secondary(i, q[i], qd[:i]) if secondary else None
-        # from rest, to rest: the previous step (none before the first) and the steps left
-        r = tracker.step(q[i], x_ref[i + 1], dq0, qd[i - 1] * dt if i else np.zeros(model.nv), n_steps - i)
-        q[i + 1], x[i], sigma[i] = r.q, r.x, r.sigma_min
-        qd[i] = model.difference(q[i], r.q) / dt
-        if floating:
-            base[i + 1] = model.advance(r.q)
-        if r.damped and singular_time is None:
-            singular_time = float(t[i])
-    placement, J_end = model.kinematics(q[-1])
+    try:
+        for i in range(n_steps):
+            if deadline is not None and i % _CHECK_EVERY == 0 and time.perf_counter() > deadline:
+                raise DeadlineReached(f"stopped by the deadline at t = {t[i]:g} s of {t[-1]:g} s")
+            dq0 = secondary(i, q[i], qd[:i]) if secondary else None
+            # from rest, to rest: the previous step (none before the first) and the steps left
+            r = tracker.step(q[i], x_ref[i + 1], dq0, qd[i - 1] * dt if i else np.zeros(model.nv), n_steps - i)
+            q[i + 1], x[i], sigma[i] = r.q, r.x, r.sigma_min
+            qd[i] = model.difference(q[i], r.q) / dt
+            if floating:
+                base[i + 1] = model.advance(r.q)
+            if r.damped and singular_time is None:
+                singular_time = float(t[i])
+        placement, J_end = model.kinematics(q[-1])
+    finally:
+        if floating:  # back at the start, even when stopped: kinematics after a plan see the base where it began
+            model.start(q_init)
     sigma[-1] = np.linalg.svd(J_end, compute_uv=False)[-1]
     x[-1] = model.task_vector(placement)
     motion = Motion(t, q, qd, x, x_ref, sigma, singular_time is not None, singular_time)
     if floating:
         motion.base = base
         motion.base_velocity = np.array([model.base_velocity_map(qi) @ v for qi, v in zip(q, qd, strict=True)])
-        model.start(q_init)  # back at the start: kinematics after a plan see the base where it began
     return motion

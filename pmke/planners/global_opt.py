@@ -16,6 +16,9 @@ orchestrates three stages:
    the banded manifold Newton method of :mod:`pmke.planners.trajopt`;
 3. the best coarse optimum is interpolated to the full grid and polished there.
 
+On a free-floating base the problem also holds the base pose at every sample
+(:mod:`pmke.planners.floatpath`), and the self-motion sweep is left out.
+
 ``motion.diagnostics`` tells how many starts ran, which won and every start's
 coarse cost before and after polishing.
 """
@@ -35,6 +38,7 @@ from ..model import ArmModel, redundancy
 from ..motion import Motion
 from ..paths import TimedPath
 from .base import DeadlineReached, Planner, Tracker, run_tracking
+from .floatpath import FloatingPathProblem
 from .pmke import PMKE
 from .selfmotion import dp_sweep, knot_energy
 from .settings import GlobalSettings, PMKESettings, WPinvSettings
@@ -59,13 +63,6 @@ class GlobalOptimum(Planner):
     name = "global"
     Settings = GlobalSettings
     needs_redundancy = True
-
-    @classmethod
-    def supports(cls, model: ArmModel) -> str | None:
-        if is_floating(model):  # its path problem puts each sample on the path alone; a free base couples them
-            return (f"planner {cls.name}: a free-floating base is not supported yet (its base pose depends on "
-                    f"the whole motion); use lsv, wpinv or pmke")
-        return super().supports(model)
 
     def _plan(self, model: ArmModel, path: TimedPath, q_init: np.ndarray) -> Motion:
         return _Run(self.settings, model, path, q_init, self.progress).solve()
@@ -92,11 +89,18 @@ class _Run:
         self.k = max(1, min(cfg.coarse_factor, self.N // 100))
         idx = np.arange(0, self.N + 1, self.k)
         self.idx = idx if idx[-1] == self.N else np.append(idx, self.N)
-        self.coarse = PathProblem(robot, self.x_ref[self.idx], np.diff(self.t[self.idx]), self.cost)
+        self.coarse = self.problem(self.x_ref[self.idx], np.diff(self.t[self.idx]))
         self._last_report = -np.inf
         self.swept = False  # the DP sweep ran to the end
         self.notes: list[str] = []
         self.best: list[tuple[tuple[bool, float], str, np.ndarray]] = []  # (rank key, start, coarse Q)
+
+    def problem(self, x_ref: np.ndarray, dts: np.ndarray) -> PathProblem:
+        """The whole-path problem on a grid; on a free base its state holds the base pose."""
+        if is_floating(self.robot):
+            self.robot.start(self.q_init)  # a start stopped by the deadline leaves the anchor where it stopped
+            return FloatingPathProblem(self.robot, x_ref, dts, self.cost, self.robot.b_anchor)
+        return PathProblem(self.robot, x_ref, dts, self.cost)
 
     def say(self, msg: str, force: bool = False) -> None:
         now = time.perf_counter()
@@ -144,7 +148,8 @@ class _Run:
                                                corrections=cfg.corrections, cost=cfg.cost))
             wpinv.deadline = self.until
             out.append(("wpinv", lambda: wpinv.plan(robot, self.path, self.q_init).q))
-        if redundancy(robot) == 1 and metric:
+        if redundancy(robot) == 1 and metric and not is_floating(robot):
+            # on a free base the self-motion manifold of a sample moves with the base: no sweep
             out.append(("dp", self._dp))
         out.append(("lsv", lambda: self._tracked(deadline=self.until)))
         lo, hi = self.box()
@@ -249,7 +254,7 @@ class _Run:
 
     def _fine(self, initial: dict, polished: dict) -> Motion:
         cfg = self.cfg
-        fine = PathProblem(self.robot, self.x_ref, np.full(self.N, cfg.dt), self.cost)
+        fine = self.problem(self.x_ref, np.full(self.N, cfg.dt))
         results = []
         for name, Qc in self._finalists():
             # the projection onto the full grid is not interruptible: start it only if it fits
@@ -285,7 +290,7 @@ class _Run:
             self.notes.append("no start found a tracking motion inside the joint limits")
         if self.notes:
             info["notes"] = self.notes
-        motion = self._motion(Q, info)
+        motion = self._motion(Q, info, fine)
         motion.trouble = trouble
         motion.diagnostics["optimisation_time_s"] = time.perf_counter() - self.t0
         return motion
@@ -316,11 +321,16 @@ class _Run:
         x = np.array([self.robot.task_vector(p) for p in placements])
         return x, np.linalg.svd(np.array(jacobians), compute_uv=False)[:, -1]
 
-    def _motion(self, Q: np.ndarray, info: dict) -> Motion:
+    def _motion(self, Q: np.ndarray, info: dict, fine: PathProblem) -> Motion:
         robot, dt = self.robot, self.cfg.dt
         qd = np.zeros_like(Q)
         qd[:-1] = robot.difference(Q[:-1], Q[1:]) / dt
-        x, sigma = self._kinematics(Q)
+        floating = isinstance(fine, FloatingPathProblem)
+        x, sigma, base, twist = fine.samples(Q) if floating else (*self._kinematics(Q), None, None)
         low = np.flatnonzero(sigma < self.cfg.singular_threshold)
         when = float(self.t[low[0]]) if low.size else None
-        return Motion(self.t, Q, qd, x, self.x_ref, sigma, when is not None, when, info)
+        motion = Motion(self.t, Q, qd, x, self.x_ref, sigma, when is not None, when, info)
+        if floating:
+            motion.base, motion.base_velocity = base, twist
+            robot.start(self.q_init)
+        return motion

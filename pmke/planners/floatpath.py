@@ -1,0 +1,258 @@
+"""GLOBAL's whole-path problem on a free-floating base: the base pose in the state.
+
+On a free base the end effector's place at sample k depends on the base pose
+b_k, and the joints' whole history sets it (the angular-momentum constraint is
+not integrable): ``b_{k+1} = Phi(b_k, q_k, q_{k+1})``, the base map of
+:class:`~pmke.floating.FloatingArm` along the straight joint segment, the very
+map the tracking planners integrate. The problem is
+
+    min  E(Q)   s.t.  x(b_k, q_k) = x_ref_k,   b_{k+1} = Phi(b_k, q_k, q_{k+1}),   limits,
+
+b_0 and q_0 given. E depends on the joints alone (``H*`` and ``G`` do not depend
+on where the base is), so the cost, the limit penalty and their derivatives are
+:class:`~pmke.planners.trajopt.PathProblem`'s. The constraints now couple
+consecutive samples, so there is no per-sample null space: each Newton step
+solves the sparse KKT system in ``y_k = (dq_k, db_k)`` (``db`` a base pose's
+tangent, ``pin.integrate``'s local twist),
+
+    [W + damping   A^T] [y ]   [-g]
+    [A             0  ] [nu] = [ 0],
+
+A banded: path rows ``[Jq_k  Jb_k]`` (Pinocchio's frame Jacobian), base rows
+``db_k - Ab db_{k-1} - Aa dq_{k-1} - Aq dq_k`` (the base map's exact
+derivatives). W is the cost's Hessian plus the path constraints' curvature
+with least-squares multipliers; the base map's own curvature is left out, so
+the steps are Gauss-Newton in the base. The damping is Levenberg-Marquardt on
+the joints; a step whose curvature ``y^T (W + damping) y`` is not positive is
+taken as a saddle and damped more. Each accepted step is put back on the
+constraints by a forward pass: sample by sample, the base integrated from the
+previous sample and the joints projected onto the path by Gauss-Newton, so
+every iterate is a motion the base map and the path agree on.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+from scipy import sparse
+from scipy.sparse.linalg import splu
+
+from ..costs import Cost
+from ..floating import _GAUSS, FloatingArm
+from ..model import project
+from .trajopt import _FD, PathProblem
+
+
+class FloatingPathProblem(PathProblem):
+    """The whole-path problem on a free base (see the module docstring); ``b0`` the base pose at q_0."""
+
+    def __init__(self, model: FloatingArm, x_ref: np.ndarray, dts: np.ndarray, cost: Cost | str,
+                 b0: np.ndarray) -> None:
+        super().__init__(model, x_ref, dts, cost)
+        self.b0, self.nb = np.array(b0, float), model.nb
+        self._cache: tuple[bytes, np.ndarray] | None = None
+
+    # ---- the base along a motion ---------------------------------------
+    def bases(self, Q: np.ndarray) -> np.ndarray:
+        """The base pose at every sample of Q (N+1, nqb), integrated along the motion from b_0."""
+        key = np.asarray(Q, float).tobytes()
+        if self._cache is None or self._cache[0] != key:
+            base = [self.b0]
+            for k in range(1, len(Q)):
+                base.append(self.model.base_from(base[-1], Q[k - 1], Q[k]))
+            self._cache = (key, np.array(base))
+        return self._cache[1]
+
+    def project(self, Q: np.ndarray, iters: int = 15) -> tuple[np.ndarray, bool]:
+        """The forward pass: sample k onto x_ref_k with the base integrated from sample k-1 (a failed sample
+        retries from the previous one). Returns the motion and whether every sample reached its point."""
+        model, out = self.model, np.array(Q, float)
+        base = [self.b0]
+        kept = model.q_anchor, model.b_anchor
+        try:
+            with model.approximate():  # J* converges all the same; the exact one is costlier
+                for k in range(1, len(out)):
+                    model.q_anchor, model.b_anchor = out[k - 1], base[-1]
+                    q, ok = project(model, out[k], self.x_ref[k], iters)
+                    if not ok:
+                        q, ok = project(model, out[k - 1], self.x_ref[k], 2 * iters)
+                    if not ok:
+                        return out, False
+                    out[k] = q
+                    base.append(model.base_at(q))
+        finally:
+            model.q_anchor, model.b_anchor = kept
+        self._cache = (out.tobytes(), np.array(base))
+        return out, True
+
+    def samples(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Task vectors, smallest singular values of J*, base poses and base twists (own frame) of a motion
+        with its steps held: ``qd_k = (q_{k+1} - q_k) / dt_k``, at rest at the end."""
+        model, base = self.model, self.bases(Q)
+        qd = np.zeros_like(Q)
+        qd[:-1] = model.difference(Q[:-1], Q[1:]) / self.dts[:, None]
+        x, sigma, twist = [], [], []
+        for b, q, v in zip(base, Q, qd, strict=True):
+            J6, placement = self._frame(b, q)
+            G = model.base_velocity_map(q)
+            x.append(model.task_vector(placement))
+            sigma.append(np.linalg.svd(J6[:, self.nb:] + J6[:, : self.nb] @ G, compute_uv=False)[-1])
+            twist.append(G @ v)
+        return np.array(x), np.array(sigma), base, np.array(twist)
+
+    def _frame(self, b: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, pin.SE3]:
+        """The task rows of the end effector's frame Jacobian (base columns first) and its placement."""
+        m = self.model
+        J6 = pin.computeFrameJacobian(m.fmodel, m.fdata, m.full(b, q), m.fee, pin.LOCAL_WORLD_ALIGNED)
+        pin.updateFramePlacement(m.fmodel, m.fdata, m.fee)
+        return (J6[: m.m] if m.m < 6 else J6), pin.SE3(m.fdata.oMf[m.fee])
+
+    # ---- the Newton step -------------------------------------------------
+    def _kkt(self, Q: np.ndarray):
+        """W (sparse), A (sparse), the gradient g over y and the mean joint diagonal of W."""
+        N, n, nb, m = self.N, self.n, self.nb, self.model.m
+        s = n + nb
+        g, Hd, B, B2 = self._energy_terms(Q)
+        base = self.bases(Q)
+        Jp = np.array([self._frame(base[k], Q[k])[0] for k in range(1, N + 1)])  # (N, m, nb + n)
+        Jp = np.concatenate([Jp[:, :, nb:], Jp[:, :, :nb]], axis=2)  # joints first, as in y
+        D = [self.model.base_map_jacobians(base[k], Q[k], Q[k + 1]) for k in range(N)]
+        Ab, Aa, Aq = (np.array(x) for x in zip(*D, strict=True))
+        A = _constraints(Jp, Ab, Aa, Aq, n, nb, m)
+        gy = np.zeros((N, s))
+        gy[:, :n] = g[1:]
+        gy = gy.ravel()
+        mu = splu((A @ A.T).tocsc()).solve(-(A @ gy))  # least-squares multipliers
+        mu = mu.reshape(N, m + nb)
+        diag = self._path_curvature(Q, base, Jp, mu[:, :m])
+        diag[:, :n, :n] += Hd[1:]
+        turn = self._turn_curvature(Q, mu[:, m:])  # (N, 2n, 2n) over (q_k, q_{k+1})
+        diag[:, :n, :n] += turn[:, n:, n:]
+        diag[:-1, :n, :n] += turn[1:, :n, :n]
+        B = B.copy()
+        B[1:] += turn[1:, n:, :n]
+        W = _block_matrix(N, s, [(diag, 0)] + [(_pad(B[1:], s), 1)] * (N > 1) + [(_pad(B2[1:], s), 2)] * (N > 2))
+        scale = float(np.mean(np.abs(np.einsum("kii->ki", Hd[1:])))) or 1.0
+        return W, A, gy, scale
+
+    def _path_curvature(self, Q: np.ndarray, base: np.ndarray, Jp: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """d2(lam_k . x(b_k, q_k))/dy_k^2 (N, s, s) by forward differences of the Jacobian, symmetrised."""
+        model, n, nb = self.model, self.n, self.nb
+        out = np.empty((self.N, n + nb, n + nb))
+        for k in range(1, self.N + 1):
+            b, q, g0 = base[k], Q[k], Jp[k - 1].T @ lam[k - 1]
+            cols = []
+            for e in np.eye(n) * _FD:
+                J = self._frame(b, q + e)[0]
+                cols.append(np.concatenate([J[:, nb:], J[:, :nb]], axis=1).T @ lam[k - 1])
+            for e in np.eye(nb) * _FD:
+                J = self._frame(pin.integrate(model.root, b, e), q)[0]
+                Jb = J[:, :nb] @ pin.dIntegrate(model.root, b, e, pin.ArgumentPosition.ARG1)
+                cols.append(np.concatenate([J[:, nb:], Jb], axis=1).T @ lam[k - 1])
+            H = (np.array(cols) - g0) / _FD
+            out[k - 1] = 0.5 * (H + H.T)
+        return out
+
+    def _turn_curvature(self, Q: np.ndarray, nu: np.ndarray) -> np.ndarray:
+        """The base rotation's share of the base map's curvature, ``-d2(nu_k . tau_k)/d(q_k, q_{k+1})^2``
+        (N, 2n, 2n), with ``tau_k = int_0^1 G(q_k + s d) d ds`` (d = q_{k+1} - q_k, Gauss-Legendre).
+
+        Its bilinear part ``sum_i w_i dd^T M_i dp_i``, ``M_i = d(G^T z)/dq`` at the Gauss point (exact,
+        :meth:`~pmke.floating.FloatingArm.base_map_derivatives`), ``dp_i = (1 - s_i) dq_k + s_i dq_{k+1}``;
+        the terms in ``d2G d`` are a step's length smaller and left out, as are the translation's (the
+        centre of mass's) and SO(3)'s composition terms.
+        """
+        model, n, N = self.model, self.n, self.N
+        rot = slice(2, 3) if model.base_spec.kind == "planar" else slice(3, 6)
+        eye = np.eye(n)
+        D = np.hstack([-eye, eye])
+        out = np.zeros((N, 2 * n, 2 * n))
+        for k in range(N):
+            z = np.zeros(self.nb)
+            z[rot] = nu[k, rot]
+            d = Q[k + 1] - Q[k]
+            for sk, wk in zip(*_GAUSS, strict=True):
+                s = (sk + 1) / 2
+                M = model.base_map_derivatives(Q[k] + s * d, d, z)[1]
+                X = wk * D.T @ M @ np.hstack([(1 - s) * eye, s * eye])
+                out[k] -= 0.5 * (X + X.T)
+        return out
+
+    def _damped_step(self, Q: np.ndarray, F: float, mu: float, tol: float):
+        """One accepted step (as :meth:`PathProblem._damped_step`) from the KKT system."""
+        N, n, s = self.N, self.n, self.n + self.nb
+        W, A, gy, scale = self._kkt(Q)
+        nc = A.shape[0]
+        joints = (np.arange(N)[:, None] * s + np.arange(n)).ravel()
+        rhs = np.concatenate([-gy, np.zeros(nc)])
+        while mu < 1e6:
+            damp = sparse.coo_matrix((np.full(len(joints), mu * scale), (joints, joints)), shape=W.shape)
+            K = sparse.bmat([[W + damp, A.T], [A, None]], format="csc")
+            try:
+                y = splu(K).solve(rhs)[: len(gy)]
+            except RuntimeError:  # singular
+                mu *= 10
+                continue
+            Wy = W @ y
+            if not np.all(np.isfinite(y)) or y @ Wy + mu * scale * y[joints] @ y[joints] <= 0:
+                mu *= 10  # a saddle: damp more
+                continue
+            pred = -(gy @ y) - 0.5 * y @ Wy
+            if pred <= tol * F:
+                return None
+            step = y.reshape(N, s)[:, :n]
+            Q1, ok = self.project(self.model.integrate(Q, np.vstack([np.zeros(n), step])))
+            if ok:
+                E1 = self.energy(Q1)
+                F1 = E1 + self.penalty(Q1)
+                rho = (F - F1) / pred
+                if rho > 0.1:
+                    return Q1, E1, F1, max(mu / 5, 1e-12) if rho > 0.5 else mu
+            mu *= 10
+        return None
+
+
+def _pad(blocks: np.ndarray, s: int) -> np.ndarray:
+    """Joint blocks (K, n, n) as y blocks (K, s, s), zero in the base rows and columns."""
+    out = np.zeros((len(blocks), s, s))
+    n = blocks.shape[1]
+    out[:, :n, :n] = blocks
+    return out
+
+
+def _block_matrix(N: int, s: int, bands: list[tuple[np.ndarray, int]]) -> sparse.csr_matrix:
+    """Symmetric sparse matrix of N x N blocks s x s: ``(blocks, j)`` puts blocks[k] at block (k + j, k)
+    and its transpose at (k, k + j); j = 0 is the diagonal."""
+    rows, cols, vals = [], [], []
+    i, j = np.meshgrid(np.arange(s), np.arange(s), indexing="ij")
+    for blocks, off in bands:
+        k = np.arange(len(blocks))[:, None, None]
+        r, c = (k + off) * s + i, k * s + j
+        rows += [r.ravel()] + ([c.ravel()] if off else [])
+        cols += [c.ravel()] + ([r.ravel()] if off else [])
+        vals += [blocks.ravel()] + ([blocks.ravel()] if off else [])
+    shape = (N * s, N * s)
+    return sparse.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape).tocsr()
+
+
+def _constraints(Jp: np.ndarray, Ab: np.ndarray, Aa: np.ndarray, Aq: np.ndarray, n: int, nb: int, m: int
+                 ) -> sparse.csr_matrix:
+    """The KKT system's constraint rows over y (see the module docstring): per sample k = 1..N, m path rows
+    then nb base rows."""
+    N, s, c = len(Jp), n + nb, m + nb
+    rows, cols, vals = [], [], []
+
+    def put(r0: np.ndarray, c0: np.ndarray, blocks: np.ndarray) -> None:
+        i, j = np.meshgrid(np.arange(blocks.shape[1]), np.arange(blocks.shape[2]), indexing="ij")
+        rows.append((r0[:, None, None] + i).ravel())
+        cols.append((c0[:, None, None] + j).ravel())
+        vals.append(blocks.ravel())
+
+    k = np.arange(N)
+    put(k * c, k * s, Jp)  # path rows of sample k+1 over its (dq, db)
+    put(k * c + m, k * s + n, np.broadcast_to(np.eye(nb), (N, nb, nb)))
+    put(k * c + m, k * s, -Aq)  # the segment into sample k+1, in its end's joints
+    put(k[1:] * c + m, k[:-1] * s + n, -Ab[1:])
+    put(k[1:] * c + m, k[:-1] * s, -Aa[1:])
+    shape = (N * c, N * s)
+    return sparse.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape).tocsr()

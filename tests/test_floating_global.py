@@ -1,0 +1,114 @@
+"""GLOBAL on a free-floating base against independent checks: the base map's derivatives against finite
+differences, the other planners' costs, Pinocchio's centroidal momentum and centre of mass, feasible
+perturbations of its optimum, and the fixed-base limit."""
+
+from __future__ import annotations
+
+from functools import cache
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from conftest import ROOT
+
+import pmke
+from pmke.floating import BaseSpec, FloatingArm
+from pmke.planners.floatpath import FloatingPathProblem
+
+SPACE = ROOT / "configs" / "space"
+CONFIGS = sorted(p.stem for p in SPACE.glob("*.yaml"))
+LOCAL = ("lsv", "wpinv", "pmke")
+
+
+@cache
+def _config(name: str) -> pmke.Config:
+    return pmke.load_config(SPACE / f"{name}.yaml")
+
+
+@cache
+def _plan(name: str, planner: str) -> pmke.Result:
+    return pmke.plan(_config(name), planner)
+
+
+@pytest.mark.parametrize("name", ["sim3_free", "panda_free"])
+def test_base_map_jacobians_are_the_derivatives_of_the_base_map(name):
+    robot, q0 = _config(name).robot, _config(name).q_init
+    robot.start(q0)
+    rng = np.random.default_rng(1)
+    qa = q0 + 0.1 * rng.normal(size=robot.nv)
+    q = qa + 0.05 * rng.normal(size=robot.nv)
+    ba = robot.base_from(robot.b_anchor, q0, qa)
+    b1 = robot.base_from(ba, qa, q)
+    h = 1e-6
+
+    def fd(f, k):
+        return np.array([(pin.difference(robot.root, b1, f(e)) - pin.difference(robot.root, b1, f(-e))) / (2 * h)
+                         for e in np.eye(k) * h]).T
+
+    Ab, Aa, Aq = robot.base_map_jacobians(ba, qa, q)
+    np.testing.assert_allclose(Ab, fd(lambda e: robot.base_from(pin.integrate(robot.root, ba, e), qa, q), robot.nb),
+                               atol=1e-8)
+    np.testing.assert_allclose(Aa, fd(lambda e: robot.base_from(ba, qa + e, q), robot.nv), atol=1e-8)
+    np.testing.assert_allclose(Aq, fd(lambda e: robot.base_from(ba, qa, q + e), robot.nv), atol=1e-8)
+    assert np.max(np.abs(Aq)) > 0.1  # the base does follow the joints
+
+
+@pytest.mark.parametrize("name", CONFIGS)
+def test_global_on_a_free_base_conserves_momentum_and_is_at_or_below_every_planner(name):
+    g = _plan(name, "global")
+    assert g.ok, g.status_reason
+    assert g.metrics["base"]["max_momentum_deviation"] < 1e-9
+    assert g.metrics["base"]["max_momentum_deviation_integrated"] < 1e-3
+    robot, m = _config(name).robot, g.motion
+    data = robot.fmodel.createData()
+    com = np.array([pin.centerOfMass(robot.fmodel, data, robot.full(b, q)) for b, q in zip(m.base, m.q,
+                                                                                            strict=True)])
+    k = 2 if robot.base_spec.kind == "planar" else 3
+    np.testing.assert_allclose(com[:, :k], np.broadcast_to(com[0, :k], com[:, :k].shape), rtol=0, atol=1e-12)
+    assert g.metrics["max_tracking_error"] < 1e-6  # on the inertial path
+    for planner in LOCAL:
+        other = _plan(name, planner)
+        assert other.ok, other.status_reason
+        assert g.metrics["kinetic_energy_integral"] <= other.metrics["kinetic_energy_integral"], planner
+
+
+def test_global_optimum_on_a_free_base_is_not_lowered_by_feasible_perturbations():
+    """Smooth joint bumps in mid-motion, put back on the path with the base integrated along them: none is
+    cheaper than GLOBAL's motion (a constrained local minimum)."""
+    cfg, g = _config("sim1_free"), _plan("sim1_free", "global")
+    m = g.motion
+    robot = cfg.robot
+    robot.start(cfg.q_init)
+    P = FloatingPathProblem(robot, m.x_ref, np.diff(m.t), "kinetic_energy", robot.b_anchor)
+    E0 = P.energy(m.q)
+    assert E0 == pytest.approx(g.metrics["kinetic_energy_integral"], rel=1e-9)
+    t = m.t / m.t[-1]
+    rng = np.random.default_rng(0)
+    for _ in range(4):
+        centre, width = rng.uniform(0.3, 0.7), rng.uniform(0.05, 0.2)
+        bump = np.exp(-(((t - centre) / width) ** 2))[:, None] * rng.normal(size=robot.nv)
+        for eps in (1e-3, -1e-3):
+            Q, ok = P.project(m.q + eps * bump)
+            assert ok
+            assert np.max(np.abs(Q - m.q)) > 1e-4  # a real move
+            assert P.energy(Q) >= E0 * (1 - 1e-9)
+
+
+def test_global_on_a_base_a_billion_times_heavier_is_global_on_a_fixed_base():
+    cfg = _config("sim1_free")
+    fixed = pmke.plan(pmke.load_config(ROOT / "configs" / "paper" / "sim1.yaml"), "global")
+    spec = cfg.robot.base_spec
+    heavy = FloatingArm(cfg.robot.arm, BaseSpec(spec.kind, spec.mass * 1e9, spec.inertia * 1e9, spec.com, spec.size,
+                                                spec.pose))
+    r = pmke.plan(pmke.Config(heavy, cfg.path, cfg.q_init, "global", cfg.dt, cfg.data, None, cfg.sections), "global")
+    assert r.ok and fixed.ok, (r.status_reason, fixed.status_reason)
+    assert r.metrics["kinetic_energy_integral"] == pytest.approx(fixed.metrics["kinetic_energy_integral"], rel=1e-6)
+    np.testing.assert_allclose(r.motion.q, fixed.motion.q, atol=1e-3)
+
+
+def test_pmke_run_global_on_a_free_base_writes_the_base(cli, tmp_path):
+    proc = cli("run", str(SPACE / "sim1_free.yaml"), "--planner", "global", "--out", str(tmp_path / "o"))
+    assert proc.returncode == 0, proc.stderr
+    meta, arrays = pmke.load_result(tmp_path / "o")
+    assert meta["status"] == "ok", meta["status_reason"]
+    assert arrays["base"].shape == (len(arrays["t"]), 4)
