@@ -103,7 +103,7 @@ def test_global_on_a_base_a_billion_times_heavier_is_global_on_a_fixed_base():
     r = pmke.plan(pmke.Config(heavy, cfg.path, cfg.q_init, "global", cfg.dt, cfg.data, None, cfg.sections), "global")
     assert r.ok and fixed.ok, (r.status_reason, fixed.status_reason)
     assert r.metrics["kinetic_energy_integral"] == pytest.approx(fixed.metrics["kinetic_energy_integral"], rel=1e-6)
-    np.testing.assert_allclose(r.motion.q, fixed.motion.q, atol=1e-3)
+    np.testing.assert_allclose(r.motion.q, fixed.motion.q, atol=1e-4)  # 4e-5 rad measured: the optimum is flat
 
 
 def test_pmke_run_global_on_a_free_base_writes_the_base(cli, tmp_path):
