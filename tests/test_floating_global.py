@@ -87,6 +87,7 @@ def test_global_optimum_on_a_free_base_is_not_lowered_by_feasible_perturbations(
     for _ in range(4):
         centre, width = rng.uniform(0.3, 0.7), rng.uniform(0.05, 0.2)
         bump = np.exp(-(((t - centre) / width) ** 2))[:, None] * rng.normal(size=robot.nv)
+        bump[0] = 0.0  # q_0 is given
         for eps in (1e-3, -1e-3):
             Q, ok = P.project(m.q + eps * bump)
             assert ok
@@ -112,3 +113,18 @@ def test_pmke_run_global_on_a_free_base_writes_the_base(cli, tmp_path):
     meta, arrays = pmke.load_result(tmp_path / "o")
     assert meta["status"] == "ok", meta["status_reason"]
     assert arrays["base"].shape == (len(arrays["t"]), 4)
+
+
+def test_multipliers_survive_an_exactly_singular_constraint_jacobian():
+    """A zero row (J* singular at a sample): the least-squares multipliers stay finite and still solve the
+    other rows exactly (against numpy's lstsq)."""
+    from scipy import sparse
+
+    from pmke.planners.floatpath import _least_squares_multipliers
+
+    A = np.array([[1.0, 2.0, 0.0], [0.0, 0.0, 0.0], [0.0, 1.0, 3.0]])
+    g = np.array([0.3, -1.0, 2.0])
+    mu = _least_squares_multipliers(sparse.csr_matrix(A), g)
+    assert np.all(np.isfinite(mu))
+    ref = np.linalg.lstsq(A.T, -g, rcond=None)[0]
+    np.testing.assert_allclose(A.T @ mu, A.T @ ref, atol=1e-8)

@@ -122,7 +122,7 @@ class FloatingPathProblem(PathProblem):
         gy = np.zeros((N, s))
         gy[:, :n] = g[1:]
         gy = gy.ravel()
-        mu = splu((A @ A.T).tocsc()).solve(-(A @ gy))  # least-squares multipliers
+        mu = _least_squares_multipliers(A, gy)
         mu = mu.reshape(N, m + nb)
         diag = self._path_curvature(Q, base, Jp, mu[:, :m])
         diag[:, :n, :n] += Hd[1:]
@@ -210,6 +210,17 @@ class FloatingPathProblem(PathProblem):
                     return Q1, E1, F1, max(mu / 5, 1e-12) if rho > 0.5 else mu
             mu *= 10
         return None
+
+
+def _least_squares_multipliers(A: sparse.csr_matrix, g: np.ndarray) -> np.ndarray:
+    """mu minimising |g + A^T mu|; at an exactly singular J* (A A^T singular) with a 1e-10 relative ridge,
+    as the fixed-base problem drops such singular values."""
+    AA = (A @ A.T).tocsc()
+    try:
+        return splu(AA).solve(-(A @ g))
+    except RuntimeError:
+        ridge = 1e-10 * float(np.max(np.abs(AA.diagonal()))) or 1e-10
+        return splu((AA + ridge * sparse.identity(AA.shape[0])).tocsc()).solve(-(A @ g))
 
 
 def _pad(blocks: np.ndarray, s: int) -> np.ndarray:
