@@ -62,7 +62,7 @@ def run_compare(
     for cfg in loaded:
         for name in planners:
             cfg.settings(name)
-        if not get_cost(cost).available(cfg.robot):  # refused before any planning: e.g. torques on a free base
+        if not get_cost(cost).available(cfg.robot):  # refused before any planning: e.g. base_rate on a fixed base
             where = f"{cfg.source}: " if cfg.source else ""
             raise ConfigError(f"{where}--cost {cost}: not available on {cfg.robot.name} with this base "
                               f"({'a free' if is_floating(cfg.robot) else 'a fixed'} one)")

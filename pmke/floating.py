@@ -35,7 +35,6 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import RobotError
 from .robot import _LWA, Robot, _frame_id
 
 _GAUSS = np.polynomial.legendre.leggauss(3)
@@ -258,10 +257,40 @@ class FloatingArm(Robot):
         return -np.linalg.solve(Hb, D[: self.nb]), -D2[self.nb:] - G.T @ D2[: self.nb]
 
     def torques(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
-        raise RobotError(f"{self.name}: costs of the torques are not available on a free-floating base yet")
+        """Joint torques that give joint accelerations ``a`` with the base free, N m (no gravity).
+
+        The floating model's RNEA ``R(q, (G v, v), (a_b, a))`` with the base's acceleration ``a_b``
+        that leaves it unforced (its rows zero): ``H_b a_b = -r_b``, ``r = R(q, (G v, v), (0, a))``, so
+        the joint rows are ``r_m + H_bm^T a_b = r_m + G^T r_b``.
+        """
+        r = self._rnea(q, v, a)
+        return r[self.nb:] + self._inertia(q)[0].T @ r[: self.nb]
+
+    def base_acceleration(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """The base's acceleration (own frame) at joint speeds ``v`` and accelerations ``a``, zero momentum."""
+        _, H = self._inertia(q)
+        return -np.linalg.solve(H[: self.nb, : self.nb], self._rnea(q, v, a)[: self.nb])
+
+    def _rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        G, _ = self._inertia(q)
+        qf, vf = self.full(pin.neutral(self.root), q), np.concatenate([G @ v, v])
+        return pin.rnea(self.fmodel, self.fdata, qf, vf, np.concatenate([np.zeros(self.nb), a])).copy()
 
     def torque_derivatives(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, ...]:
-        return self.torques(q, v, a)
+        """:meth:`torques` and its Jacobians ``dtau/dq``, ``dtau/dv``, ``dtau/da`` (= ``H*``), exactly.
+
+        With ``a_b`` implicit in ``R_b = 0``, ``dtau/dx = (G^T, I) dR/dx`` for every x; ``R`` sees ``q``
+        directly and through the base's twist ``G(q) v``, and ``v`` through both twists.
+        """
+        nb = self.nb
+        G, _ = self._inertia(q)
+        qf, vf = self.full(pin.neutral(self.root), q), np.concatenate([G @ v, v])
+        af = np.concatenate([self.base_acceleration(q, v, a), a])
+        dq, dv, _ = (x.copy() for x in pin.computeRNEADerivatives(self.fmodel, self.fdata, qf, vf, af))
+        P = np.hstack([G.T, np.eye(self.nv)])
+        tau = P @ self.fdata.tau
+        dGv = self.base_map_derivatives(q, v, np.zeros(nb))[0]  # its RNEA pass reuses fdata
+        return (tau, P @ (dq[:, nb:] + dv[:, :nb] @ dGv), P @ (dv[:, :nb] @ G + dv[:, nb:]), self.mass_matrix(q))
 
     def momentum(self, b: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """The system's linear and angular momentum about its centre of mass (world frame), from

@@ -166,8 +166,9 @@ def test_momentum_is_conserved_and_the_centre_of_mass_stays(name, planner):
 @pytest.mark.parametrize("name", CONFIGS)
 def test_pmke_spends_less_than_lsv_on_a_free_base(name):
     assert _plan(name, "pmke").ok, _plan(name, "pmke").status_reason
-    energy = {p: _plan(name, p).metrics["kinetic_energy_integral"] for p in ("pmke", "lsv")}
-    assert energy["pmke"] < energy["lsv"]
+    cost = _config(name).settings("pmke").cost  # the run's own cost: kinetic energy, or the torques
+    spent = {p: _plan(name, p).metrics["costs"][cost] for p in ("pmke", "lsv")}
+    assert spent["pmke"] < spent["lsv"]
 
 
 @pytest.mark.parametrize("planner", FREE_PLANNERS)
@@ -324,13 +325,17 @@ def test_base_rate_alone_is_refused_in_one_line(tmp_path, cli, one_line_error):
     one_line_error(cli("run", str(path), "--out", str(tmp_path / "o")), "planner.wpinv.cost", "semidefinite")
 
 
-def test_a_torque_cost_on_a_free_base_is_refused_in_one_line(tmp_path, cli, one_line_error):
-    path = _free_run(tmp_path, lambda r: r["planner"].update(pmke={"cost": "torque"}))
-    one_line_error(cli("run", str(path), "--out", str(tmp_path / "o")), "planner.pmke.cost", "free base")
-    proc = cli("compare", str(SPACE / "sim1_free.yaml"), "--planners", "lsv", "--cost", "torque",
-               "--out", str(tmp_path / "c"))
-    one_line_error(proc, "--cost torque", "sim1_free.yaml")
-    assert not (tmp_path / "c").exists()
+def test_the_base_rate_on_a_fixed_base_is_refused_in_one_line(tmp_path, cli, one_line_error):
+    raw = yaml.safe_load((ROOT / "configs" / "paper" / "sim1.yaml").read_text())
+    raw["robot"]["urdf"] = str(ROOT / "robots" / "space3dof.urdf")
+    raw["planner"].update(name="pmke", pmke={"cost": "kinetic_energy + 1 * base_rate"})
+    path = tmp_path / "run.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    one_line_error(cli("run", str(path), "--out", str(tmp_path / "o")), "planner.pmke.cost", "base_rate")
+    proc = cli("compare", str(ROOT / "configs" / "paper" / "sim1.yaml"), "--planners", "lsv", "--cost",
+               "base_rate", "--out", str(tmp_path / "c"))
+    one_line_error(proc, "--cost base_rate", "sim1.yaml", "fixed")
+    assert not (tmp_path / "o").exists() and not (tmp_path / "c").exists()
 
 
 def test_a_planar_base_needs_a_planar_arm(tmp_path, cli, one_line_error):

@@ -66,10 +66,11 @@ def test_global_on_a_free_base_conserves_momentum_and_is_at_or_below_every_plann
     k = 2 if robot.base_spec.kind == "planar" else 3
     np.testing.assert_allclose(com[:, :k], np.broadcast_to(com[0, :k], com[:, :k].shape), rtol=0, atol=1e-12)
     assert g.metrics["max_tracking_error"] < 1e-6  # on the inertial path
+    cost = _config(name).settings("global").cost  # the run's own cost: kinetic energy, or the torques
     for planner in LOCAL:
         other = _plan(name, planner)
         assert other.ok, other.status_reason
-        assert g.metrics["kinetic_energy_integral"] <= other.metrics["kinetic_energy_integral"], planner
+        assert g.metrics["costs"][cost] <= other.metrics["costs"][cost], planner
 
 
 def test_global_optimum_on_a_free_base_is_not_lowered_by_feasible_perturbations():

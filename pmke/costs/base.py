@@ -52,7 +52,7 @@ class Cost(ABC):
         """
 
     def available(self, model: ArmModel) -> bool:
-        """Whether this cost can be evaluated on ``model`` (a cost of the torques needs a fixed base)."""
+        """Whether this cost can be evaluated on ``model`` (``base_rate`` needs a free base)."""
         return True
 
     def derivatives_rows(self, model: ArmModel, P: np.ndarray, V: np.ndarray) -> RateDerivatives:

@@ -45,9 +45,6 @@ class TorqueCost(Cost):
 
     coupling = 3
 
-    def available(self, model: ArmModel) -> bool:
-        return not hasattr(model, "base_velocity_map")  # a free base's torques need its accelerations too
-
     def rate(self, model: ArmModel, q: np.ndarray, v: np.ndarray) -> float:
         raise TypeError(f"cost {self.name} depends on accelerations: use pmke.costs.integral on a motion's samples")
 
