@@ -129,3 +129,52 @@ def test_multipliers_survive_an_exactly_singular_constraint_jacobian():
     assert np.all(np.isfinite(mu))
     ref = np.linalg.lstsq(A.T, -g, rcond=None)[0]
     np.testing.assert_allclose(A.T @ mu, A.T @ ref, atol=1e-8)
+
+
+def _coarse_lsv_problem(name: str, every: int = 10) -> tuple[FloatingPathProblem, np.ndarray]:
+    """GLOBAL's problem on every ``every``-th sample of LSV's motion, and that motion put on it."""
+    cfg = _config(name)
+    robot, lsv = cfg.robot, _plan(name, "lsv")
+    Q, x_ref = lsv.motion.q[::every], lsv.motion.x_ref[::every]
+    robot.start(cfg.q_init)
+    P = FloatingPathProblem(robot, x_ref, np.full(len(Q) - 1, every * cfg.dt), "kinetic_energy", robot.b_anchor)
+    return P, P.project(Q)[0]
+
+
+def test_the_newton_model_is_the_energy_along_the_constraints_to_second_order():
+    """At a coarse optimum of sim 3 (planar base), the energy along a tangent direction put back on the path
+    by the forward pass rises by ``t^2/2 y^T W y``: W, with the path's, the base rotation's and the centre
+    of mass's curvature, is the energy's curvature on the constraint set, to 0.5 % (2.3 % off with the
+    centre of mass's curvature left out)."""
+    from scipy import sparse
+    from scipy.sparse.linalg import spsolve
+
+    P, Q = _coarse_lsv_problem("sim3_free")
+    res = P.polish(Q, 100, tol=1e-13)
+    assert res.converged, res.message
+    W, A, g, _ = P._kkt(res.Q)
+    N, n, s = P.N, P.n, P.n + P.nb
+    F0 = P.energy(res.Q) + P.penalty(res.Q)
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        y0 = np.zeros((N, s))
+        y0[:, :n] = np.sin(np.pi * np.linspace(0, 1, N))[:, None] * rng.normal(size=n)
+        K = sparse.bmat([[sparse.identity(W.shape[0]), A.T], [A, None]], format="csc")
+        y = spsolve(K, np.concatenate([y0.ravel(), np.zeros(A.shape[0])]))[: W.shape[0]]  # onto A y = 0
+        t = 3e-3
+        Q1, ok = P.project(res.Q + np.vstack([np.zeros(n), t * y.reshape(N, s)[:, :n]]))
+        assert ok
+        assert abs(t * (g @ y)) < 1e-3 * 0.5 * t * t * (y @ (W @ y))  # stationary
+        ratio = (P.energy(Q1) + P.penalty(Q1) - F0) / (0.5 * t * t * (y @ (W @ y)))
+        assert ratio == pytest.approx(1.0, abs=5e-3)
+
+
+def test_the_free_flyer_newton_steps_converge_fast():
+    """The Panda on its free-flyer, from LSV's motion on a coarse grid: the polish converges in at most 20
+    Newton steps (12 measured; 53 without the centre of mass's curvature, and not converged in 100 without
+    any of the base rows' curvature): the centre of mass's curvature and the rotation's multipliers are
+    right."""
+    P, Q = _coarse_lsv_problem("panda_free")
+    res = P.polish(Q, 100, tol=1e-10)
+    assert res.converged and res.iterations <= 20, (res.iterations, res.message)
+    assert res.energy < 0.999 * P.energy(Q)

@@ -16,4 +16,4 @@ path:
 planner:
   name: pmke
   dt: 0.01
-  global: {time_limit: 150}   # 20-70 s on a free base: its steps are Gauss-Newton in the base
+  global: {time_limit: 150}   # 20-50 s on a free base (docs/space.md)

@@ -20,11 +20,14 @@ tangent, ``pin.integrate``'s local twist),
 
 A banded: path rows ``[Jq_k  Jb_k]`` (Pinocchio's frame Jacobian), base rows
 ``db_k - Ab db_{k-1} - Aa dq_{k-1} - Aq dq_k`` (the base map's exact
-derivatives). W is the cost's Hessian plus the path constraints' curvature
-with least-squares multipliers; the base map's own curvature is left out, so
-the steps are Gauss-Newton in the base. The damping is Levenberg-Marquardt on
-the joints; a step whose curvature ``y^T (W + damping) y`` is not positive is
-taken as a saddle and damped more. Each accepted step is put back on the
+derivatives). W is the Hessian of the Lagrangian, with least-squares
+multipliers: the cost's, the path constraints' curvature, and the base rows'
+read as two constraints with the same feasible set, the centre of mass held
+(its curvature from Pinocchio's centre-of-mass Jacobian, differenced) and the
+rotation's map (its curvature from ``d(G^T z)/dq``, exact but for terms a
+step's length smaller; SO(3)'s composition terms are left out too). The
+damping is Levenberg-Marquardt on the joints; a step whose curvature
+``y^T (W + damping) y`` is not positive is taken as a saddle and damped more. Each accepted step is put back on the
 constraints by a forward pass: sample by sample, the base integrated from the
 previous sample and the joints projected onto the path by Gauss-Newton, so
 every iterate is a motion the base map and the path agree on.
@@ -126,7 +129,9 @@ class FloatingPathProblem(PathProblem):
         mu = mu.reshape(N, m + nb)
         diag = self._path_curvature(Q, base, Jp, mu[:, :m])
         diag[:, :n, :n] += Hd[1:]
-        turn = self._turn_curvature(Q, mu[:, m:])  # (N, 2n, 2n) over (q_k, q_{k+1})
+        com, nu_turn = self._com_curvature(Q, base, mu[:, m:])
+        diag += com
+        turn = self._turn_curvature(Q, nu_turn)  # (N, 2n, 2n) over (q_k, q_{k+1})
         diag[:, :n, :n] += turn[:, n:, n:]
         diag[:-1, :n, :n] += turn[1:, :n, :n]
         B = B.copy()
@@ -153,23 +158,57 @@ class FloatingPathProblem(PathProblem):
             out[k - 1] = 0.5 * (H + H.T)
         return out
 
+    def _com_curvature(self, Q: np.ndarray, base: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The base rows' curvature at each sample's own (dq, db), and the multipliers of the rotation alone.
+
+        A base row's translation part is ``R^T dc + [c]x (rotation row)`` (c the centre of mass: in the
+        base frame ``c``, in the world ``c_w``), so the same constraints read: the centre of mass held,
+        with multiplier ``R nu_lin``, and the rotation's map, with ``nu_rot + [c]x^T nu_lin``. Returns
+        ``d2((R nu_lin) . c_w)/dy^2`` (N, s, s; forward differences of Pinocchio's centre-of-mass
+        Jacobian) and those rotation multipliers (N, nb, zero in the translation).
+        """
+        model, n, nb = self.model, self.n, self.nb
+        planar = model.base_spec.kind == "planar"
+        t = 2 if planar else 3  # translation rows
+        data = model.fmodel.createData()
+
+        def grad(b: np.ndarray, q: np.ndarray, lam: np.ndarray, e: np.ndarray | None = None) -> np.ndarray:
+            J = pin.jacobianCenterOfMass(model.fmodel, data, model.full(b, q))[:t]
+            Jb = J[:, :nb] if e is None else J[:, :nb] @ pin.dIntegrate(model.root, b0, e, pin.ArgumentPosition.ARG1)
+            return np.concatenate([J[:, nb:], Jb], axis=1).T @ lam
+
+        out, turn = np.empty((self.N, n + nb, n + nb)), np.zeros((self.N, nb))
+        for k in range(self.N):
+            b0, q = base[k + 1], Q[k + 1]
+            c = pin.centerOfMass(model.fmodel, data, model.full(pin.neutral(model.root), q))
+            if planar:
+                R, cross, rot = np.array([[b0[2], -b0[3]], [b0[3], b0[2]]]), np.array([[c[1]], [-c[0]]]), slice(2, 3)
+            else:
+                R, cross, rot = pin.Quaternion(b0[3:7]).toRotationMatrix(), pin.skew(c), slice(3, 6)
+            lam = R @ nu[k, :t]
+            turn[k, rot] = nu[k, rot] + cross.T @ nu[k, :t]
+            g0 = grad(b0, q, lam)
+            cols = [grad(b0, q + e, lam) for e in np.eye(n) * _FD]
+            cols += [grad(pin.integrate(model.root, b0, e), q, lam, e) for e in np.eye(nb) * _FD]
+            H = (np.array(cols) - g0) / _FD
+            out[k] = 0.5 * (H + H.T)
+        return out, turn
+
     def _turn_curvature(self, Q: np.ndarray, nu: np.ndarray) -> np.ndarray:
         """The base rotation's share of the base map's curvature, ``-d2(nu_k . tau_k)/d(q_k, q_{k+1})^2``
         (N, 2n, 2n), with ``tau_k = int_0^1 G(q_k + s d) d ds`` (d = q_{k+1} - q_k, Gauss-Legendre).
 
         Its bilinear part ``sum_i w_i dd^T M_i dp_i``, ``M_i = d(G^T z)/dq`` at the Gauss point (exact,
         :meth:`~pmke.floating.FloatingArm.base_map_derivatives`), ``dp_i = (1 - s_i) dq_k + s_i dq_{k+1}``;
-        the terms in ``d2G d`` are a step's length smaller and left out, as are the translation's (the
-        centre of mass's) and SO(3)'s composition terms.
+        the terms in ``d2G d`` are a step's length smaller and left out, as are SO(3)'s composition
+        terms. ``nu``: the rotation's multipliers (:meth:`_com_curvature`).
         """
         model, n, N = self.model, self.n, self.N
-        rot = slice(2, 3) if model.base_spec.kind == "planar" else slice(3, 6)
         eye = np.eye(n)
         D = np.hstack([-eye, eye])
         out = np.zeros((N, 2 * n, 2 * n))
         for k in range(N):
-            z = np.zeros(self.nb)
-            z[rot] = nu[k, rot]
+            z = nu[k]  # the rotation's multipliers (zero in the translation)
             d = Q[k + 1] - Q[k]
             for sk, wk in zip(*_GAUSS, strict=True):
                 s = (sk + 1) / 2
