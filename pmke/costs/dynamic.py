@@ -1,8 +1,9 @@
 """Costs of the joint torques: what the motors pay (``torque``, ``electrical``).
 
-Their rate depends on the torques ``tau = RNEA(q, v, a)`` (Pinocchio's inverse
-dynamics, with the arm's gravity: the single source of torques), so on the
-accelerations too. On samples ``q_0..q_N`` with steps ``h_k`` (s) the speeds and
+Their rate depends on the torques ``tau = model.torques(q, v, a)``, Pinocchio's RNEA
+(the single source of torques: on a fixed base the arm's, with its gravity; on a
+free base the floating model's, the base unforced, :meth:`pmke.floating.FloatingArm.torques`),
+so on the accelerations too. On samples ``q_0..q_N`` with steps ``h_k`` (s) the speeds and
 accelerations are the motion's own differences, the arm at rest before ``t_0`` and
 after ``t_N`` (as :func:`pmke.validate.accelerations` has them)::
 
