@@ -239,14 +239,9 @@ class FloatingPathProblem(PathProblem):
             pred = -(gy @ y) - 0.5 * y @ Wy
             if pred <= tol * F:
                 return None
-            step = y.reshape(N, s)[:, :n]
-            Q1, ok = self.project(self.model.integrate(Q, np.vstack([np.zeros(n), step])))
-            if ok:
-                E1 = self.energy(Q1)
-                F1 = E1 + self.penalty(Q1)
-                rho = (F - F1) / pred
-                if rho > 0.1:
-                    return Q1, E1, F1, max(mu / 5, 1e-12) if rho > 0.5 else mu
+            accepted = self._trial(Q, y.reshape(N, s)[:, :n], F, pred, mu)
+            if accepted:
+                return accepted
             mu *= 10
         return None
 

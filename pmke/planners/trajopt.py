@@ -215,16 +215,24 @@ class PathProblem:
             pred = -(gz @ z) - 0.5 * z @ _banded_matvec(ab, z)
             if pred <= tol * F:
                 return None
-            step = np.einsum("kir,kr->ki", Z, z.reshape(-1, self.r))
-            Q1, ok = self.project(self.model.integrate(Q, np.vstack([np.zeros(self.n), step])))
-            if ok:
-                E1 = self.energy(Q1)
-                F1 = E1 + self.penalty(Q1)
-                rho = (F - F1) / pred
-                if rho > 0.1:
-                    return Q1, E1, F1, max(mu / 5, 1e-12) if rho > 0.5 else mu
+            accepted = self._trial(Q, np.einsum("kir,kr->ki", Z, z.reshape(-1, self.r)), F, pred, mu)
+            if accepted:
+                return accepted
             mu *= 10
         return None
+
+    def _trial(self, Q: np.ndarray, step: np.ndarray, F: float, pred: float, mu: float):
+        """The step (N, n) on samples 1..N, put back on the path: (Q, E, F, mu) when it gains at least a
+        tenth of the predicted ``pred`` (mu shrunk fivefold when it gains half), else None."""
+        Q1, ok = self.project(self.model.integrate(Q, np.vstack([np.zeros(self.n), step])))
+        if not ok:
+            return None
+        E1 = self.energy(Q1)
+        F1 = E1 + self.penalty(Q1)
+        rho = (F - F1) / pred
+        if rho <= 0.1:
+            return None
+        return Q1, E1, F1, max(mu / 5, 1e-12) if rho > 0.5 else mu
 
 
 def _banded(Hz: np.ndarray, Hu: np.ndarray, Hu2: np.ndarray) -> np.ndarray:
