@@ -161,15 +161,15 @@ class FloatingArm(Robot):
         """
         d = np.asarray(q, float) - q_a
         nb, n = self.nb, self.nv
-        Ta, Tq = np.zeros((nb, n)), np.zeros((nb, n))
-        for sk, wk in zip(*_GAUSS, strict=True):
+        Ta, Tq, tau = np.zeros((nb, n)), np.zeros((nb, n)), np.zeros(nb)
+        for sk, wk in zip(*_GAUSS, strict=True):  # the twist of _segment_twist and its derivatives
             s = (sk + 1) / 2
             p = q_a + s * d
             G = self._inertia(p)[0]
             dGd = self.base_map_derivatives(p, d, np.zeros(nb))[0]
             Ta += wk / 2 * (-G + (1 - s) * dGd)
             Tq += wk / 2 * (G + s * dGd)
-        tau = self._segment_twist(q_a, d)
+            tau += wk / 2 * G @ d
         Jb = pin.dIntegrate(self.root, b_a, tau, pin.ArgumentPosition.ARG0)
         Jt = pin.dIntegrate(self.root, b_a, tau, pin.ArgumentPosition.ARG1)
         qn = self.full(pin.neutral(self.root), q)

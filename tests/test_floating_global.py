@@ -4,30 +4,17 @@ perturbations of its optimum, and the fixed-base limit."""
 
 from __future__ import annotations
 
-from functools import cache
-
 import numpy as np
 import pinocchio as pin
 import pytest
 from conftest import ROOT
+from test_floating import CONFIGS, SPACE, _config, _plan
 
 import pmke
 from pmke.floating import BaseSpec, FloatingArm
 from pmke.planners.floatpath import FloatingPathProblem
 
-SPACE = ROOT / "configs" / "space"
-CONFIGS = sorted(p.stem for p in SPACE.glob("*.yaml"))
 LOCAL = ("lsv", "wpinv", "pmke")
-
-
-@cache
-def _config(name: str) -> pmke.Config:
-    return pmke.load_config(SPACE / f"{name}.yaml")
-
-
-@cache
-def _plan(name: str, planner: str) -> pmke.Result:
-    return pmke.plan(_config(name), planner)
 
 
 @pytest.mark.parametrize("name", ["sim3_free", "panda_free"])
@@ -57,6 +44,8 @@ def test_base_map_jacobians_are_the_derivatives_of_the_base_map(name):
 def test_global_on_a_free_base_conserves_momentum_and_is_at_or_below_every_planner(name):
     g = _plan(name, "global")
     assert g.ok, g.status_reason
+    cfg = _config(name)  # after the plan, kinematics see the base where it began
+    np.testing.assert_allclose(cfg.robot.forward(cfg.q_init), cfg.path.sample(np.array([0.0]))[0][0], atol=1e-12)
     assert g.metrics["base"]["max_momentum_deviation"] < 1e-9
     assert g.metrics["base"]["max_momentum_deviation_integrated"] < 1e-3
     robot, m = _config(name).robot, g.motion

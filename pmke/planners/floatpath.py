@@ -88,12 +88,10 @@ class FloatingPathProblem(PathProblem):
         self._cache = (out.tobytes(), np.array(base))
         return out, True
 
-    def samples(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """Task vectors, smallest singular values of J*, base poses and base twists (own frame) of a motion
-        with its steps held: ``qd_k = (q_{k+1} - q_k) / dt_k``, at rest at the end."""
+    def samples(self, Q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Task vectors, smallest singular values of J*, base poses and base twists (own frame, ``G(q) qd``)
+        at every sample of a motion Q with joint speeds qd."""
         model, base = self.model, self.bases(Q)
-        qd = np.zeros_like(Q)
-        qd[:-1] = model.difference(Q[:-1], Q[1:]) / self.dts[:, None]
         x, sigma, twist = [], [], []
         for b, q, v in zip(base, Q, qd, strict=True):
             J6, placement = self._frame(b, q)
@@ -127,36 +125,39 @@ class FloatingPathProblem(PathProblem):
         gy = gy.ravel()
         mu = _least_squares_multipliers(A, gy)
         mu = mu.reshape(N, m + nb)
-        diag = self._path_curvature(Q, base, Jp, mu[:, :m])
+        diag = self._path_curvature(Q, base, mu[:, :m])
         diag[:, :n, :n] += Hd[1:]
         com, nu_turn = self._com_curvature(Q, base, mu[:, m:])
         diag += com
         turn = self._turn_curvature(Q, nu_turn)  # (N, 2n, 2n) over (q_k, q_{k+1})
         diag[:, :n, :n] += turn[:, n:, n:]
         diag[:-1, :n, :n] += turn[1:, :n, :n]
-        B = B.copy()
         B[1:] += turn[1:, n:, :n]
         W = _block_matrix(N, s, [(diag, 0)] + [(_pad(B[1:], s), 1)] * (N > 1) + [(_pad(B2[1:], s), 2)] * (N > 2))
         scale = float(np.mean(np.abs(np.einsum("kii->ki", Hd[1:])))) or 1.0
         return W, A, gy, scale
 
-    def _path_curvature(self, Q: np.ndarray, base: np.ndarray, Jp: np.ndarray, lam: np.ndarray) -> np.ndarray:
-        """d2(lam_k . x(b_k, q_k))/dy_k^2 (N, s, s) by forward differences of the Jacobian, symmetrised."""
-        model, n, nb = self.model, self.n, self.nb
-        out = np.empty((self.N, n + nb, n + nb))
-        for k in range(1, self.N + 1):
-            b, q, g0 = base[k], Q[k], Jp[k - 1].T @ lam[k - 1]
-            cols = []
-            for e in np.eye(n) * _FD:
-                J = self._frame(b, q + e)[0]
-                cols.append(np.concatenate([J[:, nb:], J[:, :nb]], axis=1).T @ lam[k - 1])
-            for e in np.eye(nb) * _FD:
-                J = self._frame(pin.integrate(model.root, b, e), q)[0]
-                Jb = J[:, :nb] @ pin.dIntegrate(model.root, b, e, pin.ArgumentPosition.ARG1)
-                cols.append(np.concatenate([J[:, nb:], Jb], axis=1).T @ lam[k - 1])
-            H = (np.array(cols) - g0) / _FD
-            out[k - 1] = 0.5 * (H + H.T)
-        return out
+    def _curvature(self, jacobian, b: np.ndarray, q: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """``d2(lam . f(b, q))/dy^2`` (s, s) for the y of one sample (joints first), from forward differences
+        of ``jacobian(b, q)`` (f's Jacobian, base columns first in the local twist), symmetrised. A base
+        step ``e`` moves the base by ``pin.integrate``; its columns are read back in b's tangent
+        (``pin.dIntegrate``)."""
+        root, nb = self.model.root, self.nb
+
+        def gradient(b1: np.ndarray, q1: np.ndarray, e: np.ndarray | None = None) -> np.ndarray:
+            J = jacobian(b1, q1)
+            Jb = J[:, :nb] if e is None else J[:, :nb] @ pin.dIntegrate(root, b, e, pin.ArgumentPosition.ARG1)
+            return np.concatenate([J[:, nb:], Jb], axis=1).T @ lam
+
+        cols = [gradient(b, q + e) for e in np.eye(self.n) * _FD]
+        cols += [gradient(pin.integrate(root, b, e), q, e) for e in np.eye(nb) * _FD]
+        H = (np.array(cols) - gradient(b, q)) / _FD
+        return 0.5 * (H + H.T)
+
+    def _path_curvature(self, Q: np.ndarray, base: np.ndarray, lam: np.ndarray) -> np.ndarray:
+        """d2(lam_k . x(b_k, q_k))/dy_k^2 (N, s, s): the path constraints' curvature."""
+        jacobian = lambda b, q: self._frame(b, q)[0]  # noqa: E731
+        return np.array([self._curvature(jacobian, base[k], Q[k], lam[k - 1]) for k in range(1, self.N + 1)])
 
     def _com_curvature(self, Q: np.ndarray, base: np.ndarray, nu: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The base rows' curvature at each sample's own (dq, db), and the multipliers of the rotation alone.
@@ -167,31 +168,21 @@ class FloatingPathProblem(PathProblem):
         ``d2((R nu_lin) . c_w)/dy^2`` (N, s, s; forward differences of Pinocchio's centre-of-mass
         Jacobian) and those rotation multipliers (N, nb, zero in the translation).
         """
-        model, n, nb = self.model, self.n, self.nb
+        model, nb = self.model, self.nb
         planar = model.base_spec.kind == "planar"
         t = 2 if planar else 3  # translation rows
-        data = model.fmodel.createData()
-
-        def grad(b: np.ndarray, q: np.ndarray, lam: np.ndarray, e: np.ndarray | None = None) -> np.ndarray:
-            J = pin.jacobianCenterOfMass(model.fmodel, data, model.full(b, q))[:t]
-            Jb = J[:, :nb] if e is None else J[:, :nb] @ pin.dIntegrate(model.root, b0, e, pin.ArgumentPosition.ARG1)
-            return np.concatenate([J[:, nb:], Jb], axis=1).T @ lam
-
-        out, turn = np.empty((self.N, n + nb, n + nb)), np.zeros((self.N, nb))
+        fm, fd = model.fmodel, model.fdata
+        jacobian = lambda b, q: pin.jacobianCenterOfMass(fm, fd, model.full(b, q))[:t]  # noqa: E731
+        out, turn = np.empty((self.N, self.n + nb, self.n + nb)), np.zeros((self.N, nb))
         for k in range(self.N):
-            b0, q = base[k + 1], Q[k + 1]
-            c = pin.centerOfMass(model.fmodel, data, model.full(pin.neutral(model.root), q))
+            b, q = base[k + 1], Q[k + 1]
+            c = pin.centerOfMass(fm, fd, model.full(pin.neutral(model.root), q))
             if planar:
-                R, cross, rot = np.array([[b0[2], -b0[3]], [b0[3], b0[2]]]), np.array([[c[1]], [-c[0]]]), slice(2, 3)
+                R, cross, rot = np.array([[b[2], -b[3]], [b[3], b[2]]]), np.array([[c[1]], [-c[0]]]), slice(2, 3)
             else:
-                R, cross, rot = pin.Quaternion(b0[3:7]).toRotationMatrix(), pin.skew(c), slice(3, 6)
-            lam = R @ nu[k, :t]
+                R, cross, rot = pin.Quaternion(b[3:7]).toRotationMatrix(), pin.skew(c), slice(3, 6)
             turn[k, rot] = nu[k, rot] + cross.T @ nu[k, :t]
-            g0 = grad(b0, q, lam)
-            cols = [grad(b0, q + e, lam) for e in np.eye(n) * _FD]
-            cols += [grad(pin.integrate(model.root, b0, e), q, lam, e) for e in np.eye(nb) * _FD]
-            H = (np.array(cols) - g0) / _FD
-            out[k] = 0.5 * (H + H.T)
+            out[k] = self._curvature(jacobian, b, q, R @ nu[k, :t])
         return out, turn
 
     def _turn_curvature(self, Q: np.ndarray, nu: np.ndarray) -> np.ndarray:
@@ -265,19 +256,28 @@ def _pad(blocks: np.ndarray, s: int) -> np.ndarray:
     return out
 
 
+def _sparse(shape: tuple[int, int], placed: list[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> sparse.csr_matrix:
+    """A sparse matrix of dense blocks: each ``(r0, c0, blocks)`` puts blocks[k] (a, b) with its first entry
+    at (r0[k], c0[k])."""
+    rows, cols, vals = [], [], []
+    for r0, c0, blocks in placed:
+        i, j = np.meshgrid(np.arange(blocks.shape[1]), np.arange(blocks.shape[2]), indexing="ij")
+        rows.append((r0[:, None, None] + i).ravel())
+        cols.append((c0[:, None, None] + j).ravel())
+        vals.append(np.asarray(blocks).ravel())
+    return sparse.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape).tocsr()
+
+
 def _block_matrix(N: int, s: int, bands: list[tuple[np.ndarray, int]]) -> sparse.csr_matrix:
     """Symmetric sparse matrix of N x N blocks s x s: ``(blocks, j)`` puts blocks[k] at block (k + j, k)
     and its transpose at (k, k + j); j = 0 is the diagonal."""
-    rows, cols, vals = [], [], []
-    i, j = np.meshgrid(np.arange(s), np.arange(s), indexing="ij")
+    placed = []
     for blocks, off in bands:
-        k = np.arange(len(blocks))[:, None, None]
-        r, c = (k + off) * s + i, k * s + j
-        rows += [r.ravel()] + ([c.ravel()] if off else [])
-        cols += [c.ravel()] + ([r.ravel()] if off else [])
-        vals += [blocks.ravel()] + ([blocks.ravel()] if off else [])
-    shape = (N * s, N * s)
-    return sparse.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape).tocsr()
+        k = np.arange(len(blocks)) * s
+        placed.append((k + off * s, k, blocks))
+        if off:
+            placed.append((k, k + off * s, blocks.transpose(0, 2, 1)))
+    return _sparse((N * s, N * s), placed)
 
 
 def _constraints(Jp: np.ndarray, Ab: np.ndarray, Aa: np.ndarray, Aq: np.ndarray, n: int, nb: int, m: int
@@ -285,19 +285,11 @@ def _constraints(Jp: np.ndarray, Ab: np.ndarray, Aa: np.ndarray, Aq: np.ndarray,
     """The KKT system's constraint rows over y (see the module docstring): per sample k = 1..N, m path rows
     then nb base rows."""
     N, s, c = len(Jp), n + nb, m + nb
-    rows, cols, vals = [], [], []
-
-    def put(r0: np.ndarray, c0: np.ndarray, blocks: np.ndarray) -> None:
-        i, j = np.meshgrid(np.arange(blocks.shape[1]), np.arange(blocks.shape[2]), indexing="ij")
-        rows.append((r0[:, None, None] + i).ravel())
-        cols.append((c0[:, None, None] + j).ravel())
-        vals.append(blocks.ravel())
-
     k = np.arange(N)
-    put(k * c, k * s, Jp)  # path rows of sample k+1 over its (dq, db)
-    put(k * c + m, k * s + n, np.broadcast_to(np.eye(nb), (N, nb, nb)))
-    put(k * c + m, k * s, -Aq)  # the segment into sample k+1, in its end's joints
-    put(k[1:] * c + m, k[:-1] * s + n, -Ab[1:])
-    put(k[1:] * c + m, k[:-1] * s, -Aa[1:])
-    shape = (N * c, N * s)
-    return sparse.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape).tocsr()
+    return _sparse((N * c, N * s), [
+        (k * c, k * s, Jp),  # path rows of sample k+1 over its (dq, db)
+        (k * c + m, k * s + n, np.broadcast_to(np.eye(nb), (N, nb, nb))),
+        (k * c + m, k * s, -Aq),  # the segment into sample k+1, in its end's joints
+        (k[1:] * c + m, k[:-1] * s + n, -Ab[1:]),
+        (k[1:] * c + m, k[:-1] * s, -Aa[1:]),
+    ])

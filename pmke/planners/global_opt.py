@@ -326,11 +326,10 @@ class _Run:
         qd = np.zeros_like(Q)
         qd[:-1] = robot.difference(Q[:-1], Q[1:]) / dt
         floating = isinstance(fine, FloatingPathProblem)
-        x, sigma, base, twist = fine.samples(Q) if floating else (*self._kinematics(Q), None, None)
+        x, sigma, base, twist = fine.samples(Q, qd) if floating else (*self._kinematics(Q), None, None)
         low = np.flatnonzero(sigma < self.cfg.singular_threshold)
         when = float(self.t[low[0]]) if low.size else None
         motion = Motion(self.t, Q, qd, x, self.x_ref, sigma, when is not None, when, info)
-        if floating:
+        if floating:  # the anchor is at the start already: every start and every polish puts it back
             motion.base, motion.base_velocity = base, twist
-            robot.start(self.q_init)
         return motion
