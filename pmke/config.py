@@ -28,6 +28,7 @@ from typing import Any
 
 import numpy as np
 
+from . import registry
 from .basesection import base_echo, base_section, free_base
 from .costs import get_cost
 from .exceptions import ConfigError, PmkeError, SettingsError, did_you_mean
@@ -37,8 +38,9 @@ from .pathfiles import SAMPLES_KEYS, sampled_duration, sampled_path
 from .paths import TimedPath, build_geometry
 from .planners import PLANNERS, SHARED_SETTINGS, TrackerSettings, planner_class
 from .planners.settings import whole_multiple
-from .reach import check_model, check_reachable
+from .reach import check_clear_path, check_model, check_reachable
 from .robot import TASK_ROWS, Robot, load_robot
+from .scenesection import attach_collision
 from .schema import Field, plain, validate_section
 from .yamlio import read_yaml
 
@@ -74,7 +76,7 @@ PATH_FIELDS = {
 MAX_STEPS = 1_000_000  # a run beyond this is a typo, not a plan
 _NEEDS = {"line": ("direction", "length"), "circle": (), "waypoints": ("points",), "samples": ("file",)}
 _DEFAULT_PLANNER = "pmke"
-SECTIONS = ("robot", "path", "planner", "motors")
+SECTIONS = ("robot", "path", "planner", "motors", "scene")
 DEFAULT_GRAVITY = (0.0, 0.0, -9.81)  # m/s^2, Pinocchio's
 
 
@@ -134,7 +136,8 @@ class Config:
         name = name or self.planner
         own = {k: v for k, v in self.settings(name).as_dict().items() if k not in SHARED_SETTINGS}
         return {"robot": self.data["robot"], "path": self.data["path"], "motors": self.data["motors"],
-                "planner": {"name": name, "dt": self.dt, name: own}, "steps": self.data["steps"]}
+                "scene": self.data["scene"], "planner": {"name": name, "dt": self.dt, name: own},
+                "steps": self.data["steps"]}
 
 
 def _where(planner: str, key: str) -> str:
@@ -170,11 +173,9 @@ def config_from_dict(raw: Any, base: Path | None = None, source: Path | None = N
     if isinstance(robot_raw, dict) and isinstance(robot_raw.get("max_acceleration"), (int, float)) \
             and not isinstance(robot_raw.get("max_acceleration"), bool):  # one number for every joint
         robot_raw = dict(robot_raw, max_acceleration=[robot_raw["max_acceleration"]])
-    if isinstance(robot_raw, dict) and "base" in robot_raw:
-        robot_raw = dict(robot_raw)
-        bsec = base_section(robot_raw.pop("base"))
-    else:
-        bsec = None
+    robot_raw = dict(robot_raw) if isinstance(robot_raw, dict) else robot_raw
+    bsec = base_section(robot_raw.pop("base")) if isinstance(robot_raw, dict) and "base" in robot_raw else None
+    raw_collision = robot_raw.pop("collision", None) if isinstance(robot_raw, dict) else None
     rsec = validate_section("robot", robot_raw, ROBOT_FIELDS)
     psec = validate_section("path", raw.get("path"), PATH_FIELDS)
     if psec["type"] == "samples":
@@ -192,6 +193,7 @@ def config_from_dict(raw: Any, base: Path | None = None, source: Path | None = N
         robot = free_base(bsec, robot, rsec["gravity"])
         robot.start(q_init)
     check_model(robot, q_init)
+    collision_echo = attach_collision(robot, raw_collision, raw.get("scene"), base, q_init, _default_srdf(rsec))
     path = sampled_path(psec, robot, q_init) if psec["type"] == "samples" else _path(psec, robot, q_init)
     cfg = Config(robot, path, q_init, name, dt, {}, source, sections)
     own = cfg.settings(name)  # the config's own planner must be runnable as written
@@ -203,11 +205,13 @@ def config_from_dict(raw: Any, base: Path | None = None, source: Path | None = N
     # sample's base is reached along a straight joint segment from q_init)
     with robot.approximate() if isinstance(robot, FloatingArm) else nullcontext():
         check_reachable(robot, path, q_init, dt)
+    check_clear_path(robot, path, q_init, dt)
     reason = PLANNERS[name].supports(robot)
     if reason:
         raise ConfigError(f"planner.name: {reason}")
-    cfg.data = {"robot": _robot_echo(rsec, robot, q_init), "path": _path_echo(psec), "steps": n_steps,
-                "motors": robot.motors.as_dict()}
+    cfg.data = {"robot": {**_robot_echo(rsec, robot, q_init), "collision": collision_echo.get("collision")},
+                "path": _path_echo(psec), "steps": n_steps, "motors": robot.motors.as_dict(),
+                "scene": collision_echo["scene"]}
     return cfg
 
 
@@ -325,6 +329,12 @@ def _path_echo(sec: dict) -> dict[str, Any]:
     if sec["type"] == "samples":
         return {k: sec[k] for k in SAMPLES_KEYS}
     return {k: v for k, v in sec.items() if v is not None and k not in ("file", "rest")}
+
+
+def _default_srdf(sec: dict) -> str | None:
+    """The registry's SRDF of an arm loaded by name (its disabled collision pairs), else None."""
+    entry = registry.lookup(sec["name"]) if sec["name"] is not None else None
+    return str(registry.robots_dir() / entry.srdf) if entry is not None and entry.srdf else None
 
 
 def _robot(sec: dict, base: Path | None) -> Robot:

@@ -219,6 +219,14 @@ class FloatingArm(Robot):
         joints = [self.fdata.oMi[j].translation for j in range(1, self.fmodel.njoints)]
         return np.array(joints + [self.fdata.oMf[self.fee].translation])
 
+    def geometry_configuration(self, q: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
+        """The floating model's configuration at ``q``, the base at ``base`` (default: where the anchor puts it)."""
+        return self.full(self.base_at(q) if base is None else base, q)
+
+    def geometry_velocity_map(self, q: np.ndarray) -> np.ndarray:
+        """The floating model's velocity per unit joint speed: ``(G(q), I)``, (nb + n, n)."""
+        return np.vstack([self.base_velocity_map(q), np.eye(self.nv)])
+
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """``H*(q)``: the whole system's inertia seen from the joints, kg m^2."""
         G, H = self._inertia(q)
@@ -324,12 +332,17 @@ def mounted(arm: pin.Model, root: pin.JointModel, name: str, body: pin.Inertia |
             ) -> tuple[pin.Model, pin.Model]:
     """``arm`` on a ``root`` joint carrying ``body`` (Pinocchio's ``appendModel`` adds the arm's root link to
     it): the root joint alone (pose arithmetic) and the whole model."""
+    base, fid = base_model(root, name, body)
+    return pin.Model(base), pin.appendModel(base, arm, fid, pin.SE3.Identity())
+
+
+def base_model(root: pin.JointModel, name: str, body: pin.Inertia | None = None) -> tuple[pin.Model, int]:
+    """A model of the ``root`` joint alone (carrying ``body``) and the frame an arm is appended at."""
     base = pin.Model()
     jid = base.addJoint(0, root, pin.SE3.Identity(), name)
     if body is not None:
         base.appendBodyToJoint(jid, body, pin.SE3.Identity())
-    fid = base.addFrame(pin.Frame(name, jid, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
-    return pin.Model(base), pin.appendModel(base, arm, fid, pin.SE3.Identity())
+    return base, base.addFrame(pin.Frame(name, jid, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
 
 
 def xyz_quaternion(base: np.ndarray) -> np.ndarray:

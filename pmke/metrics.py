@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from .basemetrics import base_metrics
+from .collision import Clearance, clearance
 from .costs import COSTS, integral, rates
 from .model import ArmModel
 from .motion import Motion
@@ -55,9 +56,24 @@ def orientation_error(motion: Motion) -> float:
                      for r, a in zip(motion.x_ref[:, 3:], motion.x[:, 3:], strict=True)))
 
 
+def clearance_of(model: ArmModel, motion: Motion) -> Clearance | None:
+    """The motion's signed distances (:func:`pmke.collision.clearance`), None when the model checks no pair."""
+    cm = getattr(model, "collision", None)
+    if cm is None:
+        return None
+    bases = motion.base if motion.base is not None else [None] * len(motion.q)
+    configs = np.array([model.geometry_configuration(q, b) for q, b in zip(motion.q, bases, strict=True)])
+    return clearance(cm, configs, motion.t)
+
+
 def summary(model: ArmModel, motion: Motion, s: dict[str, np.ndarray]) -> dict:
-    """The scalar metrics of result.json (see docs/results.md)."""
+    """The scalar metrics of result.json (see docs/results.md); with collision geometry, also the clearance
+    (``min_distance``, its pair and time, ``collision`` at the first contact), whose per-sample minimum it
+    adds to the series ``s`` as ``clearance`` (m)."""
     rad, energy = s["spectral_radius"], float(s["energy_integral"][-1])
+    c = clearance_of(model, motion)
+    if c is not None:
+        s["clearance"] = c.series
     return {
         "kinetic_energy_integral": energy,
         "costs": cost_integrals(model, motion, {"kinetic_energy": energy}),  # the series' own integral
@@ -71,6 +87,7 @@ def summary(model: ArmModel, motion: Motion, s: dict[str, np.ndarray]) -> dict:
         "spectral_radius_max": float(np.max(rad)),
         "max_limit_violation": limit_violation(model, motion),
         **base_metrics(model, motion),
+        **(c.as_dict() if c is not None else {}),
     }
 
 

@@ -9,10 +9,13 @@
   the first sample no configuration reaches within 1e-6 m is refused with its
   time and point. This is what "reachable" means for the planners, unlike a
   bound from link lengths (which is loose: 1.09 m for a Panda that stops at 0.95 m).
+- :func:`check_clear_path`: no sample of the path puts the end effector inside an obstacle of
+  the scene (the end-effector frame's origin, at the samples the reach pass checks).
 """
 
 from __future__ import annotations
 
+import coal
 import numpy as np
 
 from .exceptions import PathError, RobotError
@@ -72,3 +75,27 @@ def check_reachable(robot: ArmModel, path: TimedPath, q_init: np.ndarray, dt: fl
             raise PathError(f"path leaves the reach of {robot.name} at t = {ti:.2f} s: no configuration within the "
                             f"joint limits puts the end effector at ({point}) (closest {err:.3g} m)")
         q = q1
+
+
+def check_clear_path(robot: ArmModel, path: TimedPath, q_init: np.ndarray, dt: float) -> None:
+    """PathError at the first sample whose end-effector point lies inside an obstacle of ``robot.collision``
+    (for an ``xy`` task, the point at the end effector's height at ``q_init``)."""
+    cm = getattr(robot, "collision", None)
+    if cm is None or not cm.obstacles:
+        return
+    n = path.steps(dt)
+    idx = np.unique(np.append(np.arange(0, n + 1, max(1, int(np.ceil(n / MAX_SAMPLES)))), n))
+    xs = path.sample(idx * dt)[0]
+    point, req = coal.Sphere(1e-9), coal.DistanceRequest()
+    shapes = [(ob, ob.geometry(), coal.Transform3s(ob.placement.rotation, ob.placement.translation))
+              for ob in cm.obstacles]
+    height = float(robot.frame_placement(q_init).translation[2])
+    for ti, x in zip(idx * dt, xs, strict=True):
+        p = np.append(x[:2], height) if robot.task == "xy" else np.asarray(x[:3], float)
+        at = coal.Transform3s(np.eye(3), p)
+        for ob, shape, pose in shapes:
+            res = coal.DistanceResult()
+            if coal.distance(point, at, shape, pose, req, res) < 0:
+                where = ", ".join(f"{v:.4f}" for v in p)
+                raise PathError(f"path runs into obstacle '{ob.name}' at t = {ti:.2f} s: the end effector would be "
+                                f"at ({where}), inside it")

@@ -87,6 +87,7 @@ class Robot:
         self.mimics: dict[str, str] = {}  # mimic joint -> the joint it follows
         self.torque_weights: np.ndarray | None = None  # W of the torque cost (None: identity)
         self.motors = None  # pmke.motors.Motors of the electrical cost (None: the assumed motors)
+        self.collision = None  # pmke.collision.CollisionModel (None: no geometry is checked)
         self._data = model.createData()
         self.frame_id = _frame_id(model, ee_frame)
         self.joints = _joint_infos(model, name)
@@ -199,6 +200,14 @@ class Robot:
             return x_ref - p
         r_ref = pin.exp3(x_ref[3:])
         return np.concatenate([x_ref[:3] - p, pin.log3(r_ref @ placement.rotation.T)])
+
+    def geometry_configuration(self, q: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
+        """The configuration of the model the collision geometry hangs on (a fixed base: Pinocchio's ``q``)."""
+        return self.to_pin(np.asarray(q, float))
+
+    def geometry_velocity_map(self, q: np.ndarray) -> np.ndarray | None:
+        """That model's velocity per unit joint speed (a fixed base: None, the identity)."""
+        return None
 
     # ---- dynamics -----------------------------------------------------
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:

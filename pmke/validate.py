@@ -10,10 +10,12 @@ A motion is ``ok`` when it
   accelerations ``(qd_i - qd_{i-1}) / dt`` for i = 0..N taken with the arm at
   rest before t_0 and after t_N (``qd_{-1} = qd_N = 0``), so it starts and ends
   at rest: no step faster than ``acceleration_limit dt``;
+- touches nothing: with collision geometry, no pair's signed distance falls below 0 at a sample
+  or between two (:func:`pmke.collision.clearance`);
 - and its planner reported no trouble of its own (a failed window, a time limit).
 
 Otherwise its ``status`` names the first problem, in this order: ``numerical_error``,
-``singular``, ``tracking_failed``, ``limits_violated``, then the planner's own
+``collision``, ``singular``, ``tracking_failed``, ``limits_violated``, then the planner's own
 (``optimiser_failed``, ``time_limit``); ``reason`` says what, where and when, in one
 line, and lists the other problems found.
 """
@@ -30,7 +32,7 @@ from .motion import Motion
 TRACKING_TOL = 1e-6  # m
 ORIENTATION_TOL = 1e-6  # rad
 LIMIT_TOL = 1e-6  # relative slack on a limit (rounding, not violation)
-STATUSES = ("ok", "numerical_error", "singular", "tracking_failed", "limits_violated", "optimiser_failed",
+STATUSES = ("ok", "numerical_error", "collision", "singular", "tracking_failed", "limits_violated", "optimiser_failed",
             "time_limit")
 
 
@@ -105,6 +107,11 @@ def check(model: ArmModel, motion: Motion, metrics: dict, singular_threshold: fl
         if metrics.get("max_orientation_error", 0.0) > ORIENTATION_TOL:
             problems.append(("tracking_failed", f"the orientation misses by up to "
                                                 f"{metrics['max_orientation_error']:.3g} rad"))
+        hit = metrics.get("collision")
+        if hit:
+            a, b = hit["pair"]
+            problems.append(("collision", f"{a} and {b} collide at t = {hit['time']:.2f} s, "
+                                          f"{-hit['depth'] * 1e3:.3g} mm deep"))
         limit = _limit_problem(model, motion)
         if limit:
             problems.append(("limits_violated", limit))
