@@ -46,8 +46,8 @@ class CollisionSettings:
 
     self_collision: bool = True
     margin: float = 0.01
-    influence: float = 0.05
-    damper_speed: float = 0.5
+    influence: float = 0.1
+    damper_speed: float = 0.1
     srdf: str | None = None
     disabled_pairs: tuple[tuple[str, str], ...] = ()
 

@@ -27,6 +27,19 @@ re-solved with the remaining joints, until no joint violates. When too few
 joints remain free the task is tracked as well as the free joints allow, and
 the error shows in the tracking metric (and the result's status).
 
+Collisions (the model's ``collision``, :mod:`pmke.collision`): every pair nearer than the
+margin plus the influence distance ``d_i`` gets a velocity damper on the step,
+
+    grad d . dq >= -damper_speed dt (d - margin) / influence,
+
+so an approach slows as it nears the margin and stops there (Faverjon and Tournassoud's
+damper; the gradient from coal's witness points and Pinocchio's joint Jacobians). Where the
+step above already meets every damper it is kept as it is; otherwise the step is the small QP
+``min (dq - dq0)^T W (dq - dq0)`` under ``J dq = e``, the box and the dampers (daqp), and
+where that has no solution (or J is near-singular) the task becomes a least-squares term
+weighed against ``threshold^2`` times the same objective, so clearance wins over tracking and
+the tracking error shows in the result.
+
 Metric (``metric``, for ``wpinv`` and metric-aware PMKE): with ``W(q)``
 symmetric positive definite, the step minimises ``(dq - dq0)^T W (dq - dq0)``
 under ``J dq = e`` instead of the Euclidean norm: with ``W = L L^T`` and
@@ -48,6 +61,7 @@ import numpy as np
 from scipy.linalg import solve_triangular
 
 from ..model import ArmModel
+from .dampers import avoid
 
 _TASK_SLACK = 1e-6  # relative task residual a clamped step may leave before the secondary step yields
 
@@ -80,6 +94,7 @@ class Tracker:
         self.lower, self.upper = robot.lower, robot.upper
         self.max_step = robot.velocity_limit * dt if dt else np.full(robot.nv, np.inf)
         self.max_change = robot.acceleration_limit * dt**2 if dt else np.full(robot.nv, np.inf)
+        self.dt, self.collision = dt, getattr(robot, "collision", None) if dt else None
 
     def pinv(self, J: np.ndarray, damped: bool | None = None) -> tuple[np.ndarray, np.ndarray, float, bool]:
         """(J^+, row-space basis V (n x m), smallest singular value, damped?).
@@ -200,8 +215,12 @@ class Tracker:
         x = robot.task_vector(placement)
         lo, hi = self.step_bounds(q, dq_prev, steps_left)
         W = self.metric(q) if self.metric else None
-        dq, smin, damped = self.solve(J, robot.task_error(placement, x_next), dq0, lo, hi, W)
-        for _ in range(self.corrections):
+        e = robot.task_error(placement, x_next)
+        dq, smin, damped = self.solve(J, e, dq0, lo, hi, W)
+        relaxed = False
+        if self.collision is not None:
+            dq, relaxed = avoid(self, q, J, e, dq0, lo, hi, W, dq, damped)
+        for _ in range(0 if relaxed else self.corrections):
             placement, J = robot.kinematics(robot.integrate(q, dq))
             e = robot.task_error(placement, x_next)
             if np.max(np.abs(e)) < self.tol:
