@@ -42,7 +42,8 @@ SHAPES = ("box", "sphere", "cylinder", "capsule", "plane", "mesh")
 class CollisionSettings:
     """``robot.collision``: self-collision on or off, the clearance the planners keep (``margin``, m), the
     distance beyond the margin where they start to slow an approach (``influence``, m), the damper's speed
-    (``damper_speed``, m/s: the fastest approach at the influence distance), the SRDF and extra pairs."""
+    (``damper_speed``, m/s: the fastest approach at the influence distance), the SRDF and extra pairs.
+    ``avoid`` false: the planners ignore the geometry (collision-blind), the verdict still checks it."""
 
     self_collision: bool = True
     margin: float = 0.01
@@ -50,6 +51,7 @@ class CollisionSettings:
     damper_speed: float = 0.1
     srdf: str | None = None
     disabled_pairs: tuple[tuple[str, str], ...] = ()
+    avoid: bool = True
 
 
 @dataclass(frozen=True)
@@ -83,9 +85,11 @@ class Obstacle:
     def as_dict(self) -> dict:
         """The obstacle as a ``scene`` entry (pose as xyz and quat x, y, z, w): result.json and the replay read it."""
         s = list(self.size)
-        keys = {"box": {"size": s}, "sphere": {"radius": s[0]}, "cylinder": {"radius": s[0], "length": s[1]},
-                "capsule": {"radius": s[0], "length": s[1]}, "plane": {"normal": s[:3], "offset": s[3]},
-                "mesh": {"file": self.file, "scale": s[0]}}[self.shape]
+        keys = {"box": lambda: {"size": s}, "sphere": lambda: {"radius": s[0]},
+                "cylinder": lambda: {"radius": s[0], "length": s[1]},
+                "capsule": lambda: {"radius": s[0], "length": s[1]},
+                "plane": lambda: {"normal": s[:3], "offset": s[3]},
+                "mesh": lambda: {"file": self.file, "scale": s[0]}}[self.shape]()
         pose = {} if self.shape == "plane" else {
             "xyz": self.placement.translation.tolist(),
             "quat": pin.Quaternion(self.placement.rotation).coeffs().tolist()}
@@ -136,6 +140,11 @@ class CollisionModel:
     @property
     def margin(self) -> float:
         return self.settings.margin
+
+    @property
+    def avoided(self) -> bool:
+        """Whether the planners avoid collisions (``robot.collision.avoid``), not just report them."""
+        return self.settings.avoid
 
     def __len__(self) -> int:
         return len(self.pairs)
@@ -262,12 +271,13 @@ def arm_geometry(urdf: str, package_dirs: tuple[str, ...], locked_joints: tuple[
     return geom
 
 
-def base_body(size: tuple[float, float, float], com: np.ndarray, frame: int, base: pin.Model) -> pin.GeometryModel:
-    """A free base's body as collision geometry: the box of ``robot.base.size`` about its centre of mass, on the
-    base's ``frame`` of the root model ``base``."""
+def base_body(size: tuple[float, float, float], centre: np.ndarray, frame: int, base: pin.Model
+              ) -> pin.GeometryModel:
+    """A free base's body as collision geometry: the box of ``robot.base.size`` at ``centre`` (base frame, m;
+    :func:`pmke.floating.body_centre`), on the base's ``frame`` of the root model ``base``."""
     geom = pin.GeometryModel()
     joint = base.frames[frame].parentJoint
-    geom.addGeometryObject(pin.GeometryObject("base_body", joint, frame, pin.SE3(np.eye(3), np.asarray(com, float)),
+    geom.addGeometryObject(pin.GeometryObject("base_body", joint, frame, pin.SE3(np.eye(3), np.asarray(centre, float)),
                                               coal.Box(*size)))
     return geom
 
@@ -284,7 +294,8 @@ MAX_BISECTIONS = 8  # a step is split at most into 2^8 pieces before its ends' d
 @dataclass
 class Clearance:
     """What :func:`clearance` finds along a motion: the smallest signed distance (m), its pair and time (s),
-    the first contact (distance below 0: time, pair, depth) or None, and the per-sample minimum (m)."""
+    the first contact (distance below 0: its time and pair, and the motion's deepest penetration, m) or None,
+    and the per-sample minimum (m)."""
 
     min_distance: float
     pair: tuple[str, str]
@@ -329,9 +340,9 @@ def clearance(cm: CollisionModel, configs: np.ndarray, t: np.ndarray) -> Clearan
     contacts = [(float(t[i]), float(D[i, k]), int(k)) for i, k in zip(*np.nonzero(D < 0), strict=True)]
     contacts += [c for c in found if c[1] < 0]
     contact = None
-    if contacts:
-        when, depth, k = min(contacts)
-        contact = (when, cm.names[k], depth)
+    if contacts:  # the first contact's time and pair, the deepest penetration of the motion
+        when, _, k = min(contacts)
+        contact = (when, cm.names[k], min(best[0], min(c[1] for c in contacts)))
     return Clearance(best[0], cm.names[k_best], time_of_min, series, contact, len(cm))
 
 
@@ -366,7 +377,7 @@ def collision_model(robot, settings: CollisionSettings, obstacles: tuple[Obstacl
         spec = robot.base_spec
         root = pin.JointModelPlanar() if spec.kind == "planar" else pin.JointModelFreeFlyer()
         base, fid = base_model(root, "floating_base")
-        pmodel, geom = pin.appendModel(base, arm.model, base_body(spec.size, spec.com, fid, base), geom, fid,
+        pmodel, geom = pin.appendModel(base, arm.model, base_body(spec.size, spec.body_centre(), fid, base), geom, fid,
                                        pin.SE3.Identity())
     taken = {g.name for g in geom.geometryObjects} | {f.name for f in pmodel.frames}
     for ob in obstacles:
@@ -377,3 +388,9 @@ def collision_model(robot, settings: CollisionSettings, obstacles: tuple[Obstacl
     if not len(geom.collisionPairs):
         return None
     return CollisionModel(pmodel, geom, settings, obstacles)
+
+
+def avoided(model) -> CollisionModel | None:
+    """The model's collision model when its planners are to avoid collisions, else None."""
+    cm = getattr(model, "collision", None)
+    return cm if cm is not None and cm.avoided else None

@@ -59,6 +59,10 @@ class BaseSpec:
     def nb(self) -> int:
         return 3 if self.kind == "planar" else 6
 
+    def body_centre(self) -> np.ndarray:
+        """The centre of the base's box in the base frame, m (:func:`body_centre`)."""
+        return body_centre(self.kind, self.com, self.size)
+
     def configuration(self) -> np.ndarray:
         """The pose as a Pinocchio configuration of the root joint."""
         p = self.pose
@@ -343,6 +347,14 @@ def base_model(root: pin.JointModel, name: str, body: pin.Inertia | None = None)
     if body is not None:
         base.appendBodyToJoint(jid, body, pin.SE3.Identity())
     return base, base.addFrame(pin.Frame(name, jid, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+
+
+def body_centre(kind: str, com: np.ndarray, size: tuple[float, float, float]) -> np.ndarray:
+    """Where the base's box sits in the base frame, m: about the body's centre of mass, and for a planar
+    base 5 cm below the arm's plane (the arm rides on top of it, as on a planar testbed's air bearing),
+    so that the box is the body the arm must not strike and the replay draws."""
+    centre = np.asarray(com, float)
+    return centre - [0.0, 0.0, size[2] / 2 + 0.05] if kind == "planar" else centre
 
 
 def xyz_quaternion(base: np.ndarray) -> np.ndarray:

@@ -17,7 +17,8 @@ other, wherever the URDF has collision geometry), ``margin`` (m, the clearance t
 default 0.01), ``influence`` (m beyond the margin where an approach starts to be slowed, default
 0.1), ``damper_speed`` (m/s, the fastest approach allowed at the influence distance, default 0.1),
 ``srdf`` (a file whose ``<disable_collisions>`` pairs are skipped; default the registry's for an
-arm loaded by name) and ``disabled_pairs`` (more pairs of link or obstacle names to skip).
+arm loaded by name), ``disabled_pairs`` (more pairs of link or obstacle names to skip) and
+``avoid`` (default true; false: the planners are collision-blind, the verdict still checks).
 
 Obstacles are fixed in the world frame; a pose is ``xyz`` (m) with ``rpy`` (rad) or ``quat``
 (x, y, z, w), not both. Mesh files resolve against the run file's folder.
@@ -42,6 +43,7 @@ COLLISION_FIELDS = {
     "influence": Field("float", 0.1, check=lambda v: None if v > 0 else "must be > 0 (m)"),
     "damper_speed": Field("float", 0.1, check=lambda v: None if v > 0 else "must be > 0 (m/s)"),
     "srdf": Field("str", None),
+    "avoid": Field("bool", True),
 }  # and disabled_pairs, a list of name pairs
 
 _POSE = {"name": Field("str", None), "shape": Field("str"), "xyz": Field("floats", None),
@@ -75,7 +77,7 @@ def collision_section(raw: Any, base: Path | None, default_srdf: str | None) -> 
             raise ConfigError(f"robot.collision.srdf: no such file {p}")
         srdf = str(p.resolve())
     settings = CollisionSettings(sec["self"], sec["margin"], sec["influence"], sec["damper_speed"],
-                                 srdf if sec["srdf"] is not None else None, pairs)
+                                 srdf if sec["srdf"] is not None else None, pairs, sec["avoid"])
     return settings, srdf
 
 
@@ -187,7 +189,7 @@ def collision_echo(settings: CollisionSettings | None, obstacles: tuple[Obstacle
         out["collision"] = {"self": settings.self_collision, "margin": settings.margin,
                             "influence": settings.influence, "damper_speed": settings.damper_speed,
                             **({"srdf": settings.srdf} if settings.srdf else {}),
-                            "disabled_pairs": [list(p) for p in settings.disabled_pairs]}
+                            "disabled_pairs": [list(p) for p in settings.disabled_pairs], "avoid": settings.avoid}
     out["scene"] = [ob.as_dict() for ob in obstacles]
     return out
 

@@ -110,8 +110,8 @@ def check(model: ArmModel, motion: Motion, metrics: dict, singular_threshold: fl
         hit = metrics.get("collision")
         if hit:
             a, b = hit["pair"]
-            problems.append(("collision", f"{a} and {b} collide at t = {hit['time']:.2f} s, "
-                                          f"{-hit['depth'] * 1e3:.3g} mm deep"))
+            problems.append(("collision", f"{a} and {b} collide from t = {hit['time']:.2f} s; the motion "
+                                          f"goes {-hit['depth'] * 1e3:.3g} mm deep"))
         limit = _limit_problem(model, motion)
         if limit:
             problems.append(("limits_violated", limit))

@@ -7,9 +7,10 @@
   small, physically valid values (Iyy = Izz, Ixx = Izz / 20).
   The paper gives no joint limits; the links lie in stacked planes and may fold
   past each other, so the limits are wide: +-2 pi, 10 rad/s.
-  Collision geometry: each link a 1 cm thick bar in its own plane, 4 cm above the one before
-  (z = 0, 0.04, 0.08 m), so link 3 passes over link 1 with 7 cm to spare, as the stacked
-  links of a real planar arm do; an obstacle taller than the stack still stops them all.
+  Collision geometry: each link a 1 cm thick bar in its own plane, 7 cm above the one before
+  (z = 0, 0.07, 0.14 m), so link 3 passes over link 1 with 13 cm to spare (more than the
+  default margin and influence distance together), as the stacked links of a real planar
+  arm do; an obstacle taller than the stack still stops them all.
 -->
 <robot name="space3dof">
   <material name="base_grey"><color rgba="0.35 0.35 0.38 1"/></material>
@@ -82,7 +83,7 @@
       <material name="link2_red"/>
     </visual>
     <collision>
-      <origin xyz="0.088 0 0.04" rpy="0 0 0"/>
+      <origin xyz="0.088 0 0.07" rpy="0 0 0"/>
       <geometry><box size="0.176 0.022 0.01"/></geometry>
     </collision>
   </link>
@@ -112,7 +113,7 @@
       <material name="link3_gold"/>
     </visual>
     <collision>
-      <origin xyz="0.06875 0 0.08" rpy="0 0 0"/>
+      <origin xyz="0.06875 0 0.14" rpy="0 0 0"/>
       <geometry><box size="0.1375 0.018 0.01"/></geometry>
     </collision>
   </link>

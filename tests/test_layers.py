@@ -15,11 +15,11 @@ from conftest import ROOT
 LAYERS = [
     ["pmke.exceptions", "pmke.timing", "pmke.spline", "pmke.output", "pmke.schema", "pmke.yamlio"],
     ["pmke.registry", "pmke.model", "pmke.urdf", "pmke.motors"],
-    ["pmke.robot", "pmke.floating", "pmke.paths", "pmke.samples", "pmke.pathfiles", "pmke.costs", "pmke.motion",
-     "pmke.validate"],
+    ["pmke.robot", "pmke.floating", "pmke.collision", "pmke.paths", "pmke.samples", "pmke.pathfiles", "pmke.costs",
+     "pmke.motion", "pmke.validate"],
     ["pmke.planners"],  # the package and every planner module in it
     ["pmke.metrics", "pmke.basemetrics", "pmke.reach", "pmke.result"],
-    ["pmke.config", "pmke.basesection"],
+    ["pmke.config", "pmke.basesection", "pmke.scenesection"],
     ["pmke.api", "pmke.report", "pmke.bench", "pmke.export"],
     ["pmke.compare", "pmke.sweep"],  # many runs: a comparison, or a sweep on Dask
     ["pmke"],  # the package's public API

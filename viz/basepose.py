@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from pmke.floating import attitude, xyz_quaternion
+from pmke.floating import attitude, body_centre, xyz_quaternion
 
 from .runs import Run
 from .scene import ee_positions, skeleton
@@ -36,10 +36,7 @@ def base_box(run: Run) -> tuple[list[float], np.ndarray]:
     for a planar arm, seen from above, just below the arm's plane so that the arm stays in view)."""
     sec = ((run.meta.get("config") or {}).get("robot") or {}).get("base") or {}
     size = [float(v) for v in (sec.get("size") or [0.3, 0.3, 0.3])]
-    centre = np.asarray(sec.get("com") or [0.0, 0.0, 0.0], float)
-    if run.task == "xy":
-        centre = centre - [0.0, 0.0, size[2] / 2 + 0.05]
-    return size, centre
+    return size, body_centre("planar" if run.task == "xy" else "free", sec.get("com") or [0.0, 0.0, 0.0], size)
 
 
 def box_corners(run: Run, transforms: np.ndarray, idx: np.ndarray) -> np.ndarray:

@@ -11,31 +11,31 @@ dual active-set solver for small dense problems).
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+from typing import Any
 
 import daqp
 import numpy as np
 
-if TYPE_CHECKING:
-    from .tracker import Tracker
+Tracker = Any  # a pmke.planners.tracker.Tracker (its robot, collision, dt and threshold are read)
 
 _EQ, _SOFT, _INF = 5, 8, 1e30  # daqp's senses of an equality row and a soft one; its infinity
 
 
-def dampers(tracker: Tracker, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Rows ``A`` (k, n) and bounds ``b`` (k,) of the dampers ``A dq >= b`` at ``q`` (none when nothing is near)."""
+def dampers(tracker: Tracker, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Rows ``A`` (k, n) and bounds ``b`` (k,) of the dampers ``A dq >= b`` at ``q``, and the pairs' distances
+    ``d`` (k,, m); none when nothing is near."""
     robot, cm = tracker.robot, tracker.collision
     s = cm.settings
     qpin = robot.geometry_configuration(q)
     d = cm.distances(qpin)
     near = np.flatnonzero(d < s.margin + s.influence)
     if not near.size:
-        return np.zeros((0, robot.nv)), np.zeros(0)
+        return np.zeros((0, robot.nv)), np.zeros(0), np.zeros(0)
     A = cm.gradients(qpin, near)
     S = robot.geometry_velocity_map(q)
     if S is not None:
         A = A @ S
-    return A, -s.damper_speed * tracker.dt * (d[near] - s.margin) / s.influence
+    return A, -s.damper_speed * tracker.dt * (d[near] - s.margin) / s.influence, d[near]
 
 
 def avoid(tracker: Tracker, q: np.ndarray, J: np.ndarray, e: np.ndarray, dq0: np.ndarray | None,
@@ -44,15 +44,20 @@ def avoid(tracker: Tracker, q: np.ndarray, J: np.ndarray, e: np.ndarray, dq0: np
     """The step ``dq`` when it meets every damper; else the damped QP step (the module docstring of the tracker).
 
     Also says whether the task was given up for clearance (then no correction may restore it)."""
-    A, b = dampers(tracker, q)
+    A, b, d = dampers(tracker, q)
     if not len(b) or np.all(A @ dq >= b - 1e-12):
         return dq, False
     n = len(dq)
     Wn = np.eye(n) if W is None else W / np.mean(np.diag(W))
     d0 = np.zeros(n) if dq0 is None else dq0
-    step = None if damped else _qp(Wn, -Wn @ d0, J, e, A, b, lo, hi)
-    if step is not None:
-        return step, False
+    if not damped:
+        step = _qp(Wn, -Wn @ d0, J, e, A, b, lo, hi)
+        if step is None:  # the box leaves no room to slow the approach that much: as near as it allows
+            step = _qp(Wn, -Wn @ d0, J, e, A, b, lo, hi, soft=True)
+            if step is not None and np.any(d + A @ step < tracker.collision.margin / 2):
+                step = None  # ... unless that runs into the margin: then clearance comes first
+        if step is not None:
+            return step, False
     # no step tracks the task and keeps clear: clearance first, then the task, within the box
     lam2 = tracker.threshold**2
     step = _qp(J.T @ J + lam2 * Wn, -(J.T @ e + lam2 * Wn @ d0), None, None, A, b, lo, hi, soft=True)

@@ -49,6 +49,8 @@ from .trajopt import _FD, PathProblem
 class FloatingPathProblem(PathProblem):
     """The whole-path problem on a free base (see the module docstring); ``b0`` the base pose at q_0."""
 
+    clear_samples = False  # its samples' bases are in its state, not the model's anchor: the verdict checks them
+
     def __init__(self, model: FloatingArm, x_ref: np.ndarray, dts: np.ndarray, cost: Cost | str,
                  b0: np.ndarray) -> None:
         super().__init__(model, x_ref, dts, cost)

@@ -98,3 +98,43 @@ class LimitPenalty:
         B[:, idx, idx] += (act * cp * cm)[:-1]  # (q_{k+1}, q_k) from r_k, k < N
         B[:, idx, idx] += (act * cm * cn)[1:]  # (q_k, q_{k-1}) from r_k, k >= 1: B index k-1
         B2[:, idx, idx] += (act * cp * cn)[1:-1]  # (q_{k+1}, q_{k-1}) from r_k, 1 <= k <= N-1: B2 index k-1
+
+
+class ClearancePenalty:
+    """Collisions of the whole-path problem, as the limits: an exterior quadratic penalty.
+
+    At every sample q_1..q_N each pair of the model's collision model (:mod:`pmke.collision`) nearer
+    than its margin costs ``w/2 (margin - d)^2`` (m^2 times ``weight``); the gradient is coal's witness
+    points' and the Gauss-Newton Hessian ``w grad d grad d^T`` sits on the diagonal blocks.
+    """
+
+    def __init__(self, model, collision) -> None:
+        self.model, self.cm = model, collision
+        self.weight = 0.0
+
+    def _distances(self, Q: np.ndarray) -> np.ndarray:
+        return np.array([self.cm.distances(self.model.geometry_configuration(q)) for q in Q[1:]])
+
+    def value(self, Q: np.ndarray) -> float:
+        short = np.maximum(self.cm.margin - self._distances(Q), 0.0)
+        return 0.5 * self.weight * float(np.sum(short**2))
+
+    def violation(self, Q: np.ndarray) -> float:
+        """The deepest penetration at a sample, m (0 where nothing touches)."""
+        return float(max(0.0, -np.min(self._distances(Q)))) if len(Q) > 1 else 0.0
+
+    def add_terms(self, Q: np.ndarray, g: np.ndarray, Hd: np.ndarray) -> None:
+        """Add the penalty's gradient and Gauss-Newton diagonal blocks for samples 1..N in place."""
+        for i, q in enumerate(Q[1:], start=1):
+            qpin = self.model.geometry_configuration(q)
+            d = self.cm.distances(qpin)
+            near = np.flatnonzero(d < self.cm.margin)
+            if not near.size:
+                continue
+            A = self.cm.gradients(qpin, near)
+            S = self.model.geometry_velocity_map(q)
+            if S is not None:
+                A = A @ S
+            short = self.cm.margin - d[near]
+            g[i] -= self.weight * short @ A
+            Hd[i] += self.weight * A.T @ A

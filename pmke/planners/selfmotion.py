@@ -18,6 +18,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy.spatial import cKDTree
 
+from ..collision import avoided
 from ..costs import VelocityMetricCost
 from ..model import ArmModel, project
 
@@ -99,6 +100,16 @@ def knot_energy(model: ArmModel, cost: VelocityMetricCost, Q: np.ndarray, tk: np
     return float(sum((d @ (W[k] + W[k + 1]) @ d) / (4 * (tk[k + 1] - tk[k])) for k, d in enumerate(steps)))
 
 
+def clear_nodes(model: ArmModel, nodes: np.ndarray) -> np.ndarray:
+    """The nodes clear of every collision pair by the model's margin (all of them without collision geometry):
+    a branch blocked by an obstacle is not swept."""
+    cm = avoided(model)
+    if cm is None or not len(nodes):
+        return nodes
+    clear = [float(np.min(cm.distances(model.geometry_configuration(q)))) >= cm.margin for q in nodes]
+    return nodes[np.array(clear, bool)]
+
+
 def dp_sweep(model: ArmModel, cost: VelocityMetricCost, tk: np.ndarray, xk: np.ndarray, q_init: np.ndarray,
              lo: np.ndarray, hi: np.ndarray, step: float, bound: float = np.inf, deadline: float = np.inf,
              report: Callable[[str], None] | None = None, seeds: int = 12) -> tuple[np.ndarray, float] | None:
@@ -118,7 +129,7 @@ def dp_sweep(model: ArmModel, cost: VelocityMetricCost, tk: np.ndarray, xk: np.n
         if time.perf_counter() > deadline or len(live) == 0:
             return None
         seed_pts = np.vstack([live[:: max(1, len(live) // seeds)], rng.uniform(lo, hi, size=(seeds // 3, len(lo)))])
-        nodes = self_motion_nodes(model, xk[k], seed_pts, lo, hi, step)
+        nodes = clear_nodes(model, self_motion_nodes(model, xk[k], seed_pts, lo, hi, step))
         if len(nodes) == 0:
             return None
         Mn = np.array([cost.metric(model, q) for q in nodes])

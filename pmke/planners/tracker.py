@@ -35,10 +35,12 @@ margin plus the influence distance ``d_i`` gets a velocity damper on the step,
 so an approach slows as it nears the margin and stops there (Faverjon and Tournassoud's
 damper; the gradient from coal's witness points and Pinocchio's joint Jacobians). Where the
 step above already meets every damper it is kept as it is; otherwise the step is the small QP
-``min (dq - dq0)^T W (dq - dq0)`` under ``J dq = e``, the box and the dampers (daqp), and
-where that has no solution (or J is near-singular) the task becomes a least-squares term
-weighed against ``threshold^2`` times the same objective, so clearance wins over tracking and
-the tracking error shows in the result.
+``min (dq - dq0)^T W (dq - dq0)`` under ``J dq = e``, the box and the dampers (daqp). Where
+the box (the acceleration limits) leaves no room to slow an approach that much, the dampers
+are met as nearly as the box allows, the task still exact, as long as no pair comes within
+half the margin; otherwise (and where J is near-singular) the task becomes a least-squares
+term weighed against ``threshold^2`` times the same objective, so clearance wins over
+tracking and the tracking error shows in the result.
 
 Metric (``metric``, for ``wpinv`` and metric-aware PMKE): with ``W(q)``
 symmetric positive definite, the step minimises ``(dq - dq0)^T W (dq - dq0)``
@@ -60,6 +62,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_triangular
 
+from ..collision import avoided
 from ..model import ArmModel
 from .dampers import avoid
 
@@ -94,7 +97,7 @@ class Tracker:
         self.lower, self.upper = robot.lower, robot.upper
         self.max_step = robot.velocity_limit * dt if dt else np.full(robot.nv, np.inf)
         self.max_change = robot.acceleration_limit * dt**2 if dt else np.full(robot.nv, np.inf)
-        self.dt, self.collision = dt, getattr(robot, "collision", None) if dt else None
+        self.dt, self.collision = dt, avoided(robot) if dt else None
 
     def pinv(self, J: np.ndarray, damped: bool | None = None) -> tuple[np.ndarray, np.ndarray, float, bool]:
         """(J^+, row-space basis V (n x m), smallest singular value, damped?).

@@ -35,9 +35,10 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solveh_banded
 
+from ..collision import avoided
 from ..costs import Cost, TorqueCost, get_cost, integral, sample_terms, stage_derivatives_rows
 from ..model import ArmModel, project, project_rows
-from .penalty import LimitPenalty
+from .penalty import ClearancePenalty, LimitPenalty
 
 _FD = 1e-6  # finite-difference step for second derivatives, rad
 _PENALTY = 100.0  # limit penalty weight in units of the stiffness (cost curvature)/dt of one step
@@ -64,12 +65,16 @@ class PathProblem:
         cost: the cost minimised (a name or a :class:`~pmke.costs.Cost`).
     """
 
+    clear_samples = True  # collisions enter as a penalty at the samples (a free base's problem leaves them out)
+
     def __init__(self, model: ArmModel, x_ref: np.ndarray, dts: np.ndarray,
                  cost: Cost | str = "kinetic_energy") -> None:
         self.model, self.cost = model, get_cost(cost)
         self.x_ref, self.dts = np.asarray(x_ref, float), np.asarray(dts, float)
         self.N, self.n, self.r = len(self.dts), model.nv, model.nv - model.m
         self.limits = LimitPenalty(model, self.dts)  # its weight is set by polish()
+        cm = avoided(model)
+        self.clearance = ClearancePenalty(model, cm) if cm is not None and self.clear_samples else None
 
     # ---- values -----------------------------------------------------
     def energy(self, Q: np.ndarray) -> float:
@@ -77,12 +82,15 @@ class PathProblem:
         return integral(self.cost, self.model, Q, self.dts, smooth=True)
 
     def violation(self, Q: np.ndarray) -> float:
-        """Largest excursion past a limit (:meth:`LimitPenalty.violation`); 0 inside."""
-        return self.limits.violation(Q)
+        """Largest excursion past a limit (:meth:`LimitPenalty.violation`), or the deepest penetration at a
+        sample (m, :meth:`ClearancePenalty.violation`); 0 inside and clear."""
+        v = self.limits.violation(Q)
+        return max(v, self.clearance.violation(Q)) if self.clearance is not None else v
 
     def penalty(self, Q: np.ndarray) -> float:
-        """The limit penalty P(Q), cost unit (:class:`~pmke.planners.penalty.LimitPenalty`)."""
-        return self.limits.value(Q)
+        """The limit penalty P(Q), cost unit (:class:`~pmke.planners.penalty.LimitPenalty`), and the clearance's."""
+        p = self.limits.value(Q)
+        return p + self.clearance.value(Q) if self.clearance is not None else p
 
     def project(self, Q: np.ndarray, iters: int = 15) -> tuple[np.ndarray, bool]:
         """Every row 1..N onto its constraint; a failed row retries from the previous row."""
@@ -104,7 +112,7 @@ class PathProblem:
         """
         if isinstance(self.cost, TorqueCost):  # three samples per term: exact gradient, Gauss-Newton blocks
             _, g, Hd, B, B2 = sample_terms(self.cost, self.model, Q, self.dts)
-            self.limits.add_terms(Q, g, Hd, B, B2)
+            self._penalty_terms(Q, g, Hd, B, B2)
             return g, Hd, B, B2
         n = self.n
         g = np.zeros((self.N + 1, n))
@@ -117,8 +125,13 @@ class PathProblem:
         g[1:-1] += d.g0[1:]
         Hd[1:-1] += d.h00[1:]
         B[1:] = d.h10[1:]
-        self.limits.add_terms(Q, g, Hd, B, B2)
+        self._penalty_terms(Q, g, Hd, B, B2)
         return g, Hd, B, B2
+
+    def _penalty_terms(self, Q: np.ndarray, g: np.ndarray, Hd: np.ndarray, B: np.ndarray, B2: np.ndarray) -> None:
+        self.limits.add_terms(Q, g, Hd, B, B2)
+        if self.clearance is not None:
+            self.clearance.add_terms(Q, g, Hd)
 
     def _reduced_model(self, Q: np.ndarray):
         """Null-space bases Z (N, n, r), reduced gradient (N r,) and banded reduced Hessian."""
@@ -153,6 +166,8 @@ class PathProblem:
         A motion left outside a limit gets the penalty raised (see the module docstring).
         """
         self.limits.weight = _PENALTY * self.cost.stiffness(self.model, Q[0], float(np.mean(self.dts)))
+        if self.clearance is not None:  # per m^2 as the limits' per rad^2: a metre of lever
+            self.clearance.weight = self.limits.weight
         total, cleanups = 0, 0
         for _ in range(_RAISES + 1):
             # past the cap, a motion still outside a limit gets _CLEANUP more iterations a raise
@@ -165,6 +180,8 @@ class PathProblem:
                     or cleanups >= _CLEANUPS:
                 break
             self.limits.weight *= 100.0
+            if self.clearance is not None:
+                self.clearance.weight *= 100.0
         if self.violation(Q) > 1e-9:
             return PolishResult(Q, res.energy, total, False, f"limits violated ({res.message})")
         return PolishResult(Q, res.energy, total, res.converged, res.message)
