@@ -46,7 +46,7 @@ class CollisionSettings:
     ``avoid`` false: the planners ignore the geometry (collision-blind), the verdict still checks it."""
 
     self_collision: bool = True
-    margin: float = 0.01
+    margin: float = 0.005
     influence: float = 0.1
     damper_speed: float = 0.1
     srdf: str | None = None

@@ -211,10 +211,18 @@ class FloatingArm(Robot):
         if not self._exact_far or np.max(np.abs(np.asarray(q, float) - self.q_anchor)) <= SHORT:
             B = self._inertia(q)[0]
         else:
-            B = np.array([pin.difference(self.root, self.base_at(q - e), self.base_at(q + e)) / (2 * _FD)
+            B = np.array([self.base_step(self.base_at(q - e), self.base_at(q + e)) / (2 * _FD)
                           for e in np.eye(self.nv) * _FD]).T
         J = J6[:, self.nb:] + J6[:, : self.nb] @ B
         return placement, (J[: self.m] if self.m < 6 else J)
+
+    def base_step(self, b0: np.ndarray, b1: np.ndarray) -> np.ndarray:
+        """``pin.difference`` of two base poses (the twist, own frame of ``b0``), through ``pin.log6`` of the
+        relative placement: a planar pose's difference in Pinocchio reads no rotation off two poses 1e-8 rad
+        apart, and a finite difference of the base needs that angle."""
+        rel = _placement(b0).actInv(_placement(b1))
+        v = pin.log6(rel).vector
+        return v[[0, 1, 5]] if self.base_spec.kind == "planar" else v
 
     def joint_positions(self, q: np.ndarray) -> np.ndarray:
         """Positions of the base, every joint origin and the end effector (inertial frame), m."""
@@ -347,6 +355,14 @@ def base_model(root: pin.JointModel, name: str, body: pin.Inertia | None = None)
     if body is not None:
         base.appendBodyToJoint(jid, body, pin.SE3.Identity())
     return base, base.addFrame(pin.Frame(name, jid, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+
+
+def _placement(b: np.ndarray) -> pin.SE3:
+    """A base pose (planar x, y, cos, sin; or free-flyer x, y, z and quaternion x, y, z, w) as a placement."""
+    if len(b) == 4:
+        c, s = b[2], b[3]
+        return pin.SE3(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]), np.array([b[0], b[1], 0.0]))
+    return pin.SE3(pin.Quaternion(b[3:7]).toRotationMatrix(), np.asarray(b[:3], float))
 
 
 def body_centre(kind: str, com: np.ndarray, size: tuple[float, float, float]) -> np.ndarray:
