@@ -329,7 +329,8 @@ def clearance(cm: CollisionModel, configs: np.ndarray, t: np.ndarray) -> Clearan
     found: list[tuple[float, float, int]] = []  # (time, distance, pair) of distances found between samples
     for i in range(len(configs) - 1):
         bound = cm.step_bound(configs[i], configs[i + 1])
-        unsure = np.flatnonzero(D[i] + D[i + 1] <= bound)
+        # a pair already touching at an end is a contact found: no need to look between
+        unsure = np.flatnonzero((D[i] + D[i + 1] <= bound) & (D[i] >= 0) & (D[i + 1] >= 0))
         if unsure.size:
             _bisect(cm, configs[i], configs[i + 1], t[i], t[i + 1], D[i], D[i + 1], bound, unsure, 0, found)
     for when, d, k in found:
@@ -357,7 +358,7 @@ def _bisect(cm: CollisionModel, c0: np.ndarray, c1: np.ndarray, t0: float, t1: f
     found.append((tm, float(dm[k]), int(k)))
     half = bound / 2
     for ca, cb, ta, tb, da, db in ((c0, cm_mid, t0, tm, d0, dm), (cm_mid, c1, tm, t1, dm, d1)):
-        left = unsure[da[unsure] + db[unsure] <= half[unsure]]
+        left = unsure[(da[unsure] + db[unsure] <= half[unsure]) & (da[unsure] >= 0) & (db[unsure] >= 0)]
         if left.size:
             _bisect(cm, ca, cb, ta, tb, da, db, half, left, depth + 1, found)
 

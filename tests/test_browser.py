@@ -199,3 +199,66 @@ def test_three_planner_page_is_light_and_draws_every_arm_in_time(tmp_path, confi
     run = replay.runs[0]
     assert scene["duration"] == pytest.approx((len(run.arrays["t"]) - 1) * run.dt, rel=1e-4)
     assert scene["actions"] == len(PLANNERS) * geom.visual.ngeoms
+
+
+# Appended to a page under test: once the animation is loaded, each run's obstacle meshes (their matrix composed
+# up to the scene's pmke group, geometry and colour) and the colour of each of its arm's visuals.
+OBSTACLE_PROBE = """<script>
+(function probe() {
+  if (!viewer.animator.actions.length) return setTimeout(probe, 50);
+  const runs = viewer.scene.getObjectByName("pmke").children.map(g => {
+    const out = {obstacles: {}, links: {}};
+    g.traverse(o => {
+      if (!o.isMesh) return;
+      const path = [];
+      for (let x = o.parent; x !== g; x = x.parent) path.unshift(x.name);
+      const world = o.matrix.clone();
+      for (let x = o.parent; x && x.name !== "pmke"; x = x.parent) world.premultiply(x.matrix);
+      if (path[0] === "scene") out.obstacles[path[2]] = {matrix: Array.from(world.elements), type: o.geometry.type,
+        parameters: o.geometry.parameters || {}, color: o.material.color.getHex()};
+      else if (path[0] === "robot") out.links[path[2]] = o.material.color.getHex();
+    });
+    return out;
+  });
+  document.body.dataset.obstacles = JSON.stringify(runs);
+})();
+</script>"""
+
+
+def test_the_post_stands_at_its_pose_and_a_blind_run_shows_its_contact_red(tmp_path):
+    from test_viz_scene import sim4_disc_folders
+
+    from viz.obstacles import HIT_OBSTACLE_COLOR, OBSTACLE_COLOR, bound_points, scene_of
+    from viz.scene import HIT_COLOR
+
+    folders = sim4_disc_folders(tmp_path)
+    # Paused at t = 0, no ghosts: the arms stand clear of the posts.
+    replay = build_replay(load_runs([folders["avoid"], folders["blind"]]), ghosts=0, stride=10, play=False)
+    page = replay.write_html(tmp_path / "shown.html")
+    head, end, tail = page.read_text().rpartition("</body>")
+    (tmp_path / "probed.html").write_text(head + OBSTACLE_PROBE + end + tail)
+    shown, dom = chromium(tmp_path / "probed.html", tmp_path / "shown.png")
+    found = re.search(r'data-obstacles="([^"]*)"', dom)
+    assert found, "the page never loaded its animation"
+    runs = json.loads(html.unescape(found.group(1)))
+    (post,) = scene_of(replay.runs[0])
+    for i, run in enumerate(runs):
+        drawn = run["obstacles"]["post"]
+        m = np.reshape(drawn["matrix"], (4, 4)).T  # three.js stores column by column
+        assert np.allclose(m[:3, 3], replay.offsets[i] + post["xyz"], atol=1e-6)  # where the run's post stands
+        assert np.allclose(np.abs(m[:3, 1]), [0, 0, 1], atol=1e-6)  # three.js's cylinder axis (y) is upright
+        assert drawn["type"] == "CylinderGeometry"
+        assert drawn["parameters"]["radiusTop"] == pytest.approx(0.04) and drawn["parameters"]["height"] == 0.4
+    assert [r["obstacles"]["post"]["color"] for r in runs] == [OBSTACLE_COLOR, HIT_OBSTACLE_COLOR]
+    avoid, blind = (r["links"] for r in runs)
+    assert blind["link2_0"] == blind["link2_1"] == HIT_COLOR and HIT_COLOR not in avoid.values()
+    assert blind["link1_1"] == avoid["link1_1"] != HIT_COLOR
+    # The posts are on the screenshot: in each post's screen box, many pixels are see-through grey (the avoiding
+    # run's) or red (the blind run's), where the light background would be.
+    for i in range(2):
+        px = pixel(replay, replay.shown_at(i, bound_points(post)))
+        (x0, y0), (x1, y1) = np.maximum(px.min(0), 0).astype(int), px.max(0).astype(int)
+        box = shown[y0:y1, x0:x1]
+        grey = (box.max(axis=2) - box.min(axis=2) < 0.05) & (box.mean(axis=2) < 0.8)
+        red = box[..., 0] - box[..., 1:].max(axis=2) > 0.2
+        assert (grey if i == 0 else red).mean() > 0.2 and (red if i == 0 else grey).mean() < 0.05

@@ -153,7 +153,7 @@ def test_repeated_planners_are_labelled_by_folder(folders):
 def test_plot_command_writes_png_and_svg(folders, tmp_path, capsys):
     out = tmp_path / "figs"
     assert main(["plot", str(folders["sim1/pmke"]), str(folders["sim1/lsv"]), "--out", str(out)]) == 0
-    stems = ["energy_integral", "strobe", "joints", "spectral_radius", "sigma_min"]
+    stems = ["energy_integral", "strobe", "joints", "spectral_radius", "sigma_min", "clearance"]  # links 1, 3 checked
     assert sorted(p.name for p in out.iterdir()) == sorted(f"{s}.{e}" for s in stems for e in ("png", "svg"))
     assert (out / "joints.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "<svg" in (out / "joints.svg").read_text()

@@ -5,7 +5,10 @@
 - ``spectral_radius``: spectral radius of the inertia matrix M over time (Fig. 8);
 - ``sigma_min``: smallest singular value of the task Jacobian over time;
 - ``strobe``: for planar (``xy``) results, the arm's link polyline at evenly spaced
-  times, one panel per result (the stroboscopic views of Figs. 4-7);
+  times, one panel per result (the stroboscopic views of Figs. 4-7), over the footprints
+  of the scene's obstacles seen from above;
+- ``clearance``: the smallest signed distance between checked bodies over time, mm, with
+  the collision margin and contact (0), for results that have it;
 - ``cost_integral``, ``torques``, ``power``: the cost the planners minimised, when it is
   not kinetic energy (:mod:`viz.costplots`).
 
@@ -20,12 +23,14 @@ from pathlib import Path
 import numpy as np
 from matplotlib.axes import Axes
 from matplotlib.figure import Figure
+from matplotlib.patches import Circle, Polygon
 
 from pmke.floating import angular_rate
 
 from .basepose import base_attitude, base_outline, world_ee, world_skeleton
 from .costplots import cost_figures
 from .files import staged
+from .obstacles import footprint, hit_bodies, margin_of, scene_of
 from .runs import Run, evenly_spaced
 from .scene import reference_points
 from .style import DEFAULT_STROBES, joint_color, run_color, run_style
@@ -166,12 +171,15 @@ def strobe_figure(runs: list[Run], strobes: int = DEFAULT_STROBES) -> Figure | N
         arms = [world_skeleton(r, k) for k in picks]
         drawn.append((arms, world_ee(r), reference_points(r.robot, r.arrays["x_ref"], q[0]),
                       [b for b in (base_outline(r, k) for k in picks) if b is not None]))
-    span = np.ptp(np.vstack([np.vstack(a + b) for a, _, _, b in drawn])[:, :2], axis=0) + 1e-6
+    feet = [_footprints(r) for _, r in planar]
+    span = np.ptp(np.vstack([np.vstack(a + b + [np.column_stack([p, np.zeros(len(p))]) for _, _, p, _ in f])
+                             for (a, _, _, b), f in zip(drawn, feet, strict=True)])[:, :2], axis=0) + 1e-6
     # Size the figure to the drawing's aspect (equal axes) so that it is not mostly margin.
     fig = Figure(figsize=(4.2 * len(planar) + 0.8, float(np.clip(4.2 * span[1] / span[0], 2.0, 8.0)) + 1.6),
                  layout="constrained")
     axes = fig.subplots(1, len(planar), sharex=True, sharey=True, squeeze=False)[0]
-    for ax, (i, r), (arms, ee, ref, bases) in zip(axes, planar, drawn, strict=True):
+    for ax, (i, r), (arms, ee, ref, bases), f in zip(axes, planar, drawn, feet, strict=True):
+        _draw_footprints(ax, f)
         for k, b in enumerate(bases):  # a free base, where it was at each of those times
             ax.plot(b[:, 0], b[:, 1], color="0.45", lw=1.0, alpha=0.3 + 0.7 * k / max(len(bases) - 1, 1),
                     label="free base at those times" if k == 0 else None)
@@ -191,6 +199,58 @@ def strobe_figure(runs: list[Run], strobes: int = DEFAULT_STROBES) -> Figure | N
     return fig
 
 
+def _footprints(run: Run) -> list[tuple[str, bool, np.ndarray, float | None]]:
+    """The run's obstacles seen from above (:func:`viz.obstacles.footprint`): (name, in the collision pair,
+    corners k x 2 or a circle's bounding square, radius or None for a polygon) each, m."""
+    out, hit = [], hit_bodies(run)
+    for ob in scene_of(run):
+        shape = footprint(ob)
+        if shape is None:
+            continue
+        kind, pts, radius = shape
+        if kind == "circle":
+            pts = pts + radius * np.array([[-1.0, -1.0], [1.0, -1.0], [1.0, 1.0], [-1.0, 1.0]])
+        name = str(ob.get("name"))
+        out.append((name, name in hit, pts, radius if kind == "circle" else None))
+    return out
+
+
+def _draw_footprints(ax: Axes, feet: list[tuple[str, bool, np.ndarray, float | None]]) -> None:
+    """Filled outlines under the arms: grey, red for an obstacle of the first contact; one legend entry."""
+    for k, (name, hit, pts, radius) in enumerate(feet):
+        style = {"facecolor": "#e0403c" if hit else "0.75", "edgecolor": "0.3", "alpha": 0.6, "lw": 0.8,
+                 "zorder": 0.5, "label": "obstacle (from above)" if k == 0 else None}
+        patch = Circle(pts.mean(axis=0), radius, **style) if radius is not None else Polygon(pts, closed=True, **style)
+        patch.set_gid(name)
+        ax.add_patch(patch)
+
+
+def clearance_figure(runs: list[Run]) -> Figure | None:
+    """The smallest signed distance over the checked pairs at each sample (mm), one line per result that has
+    it, with the margin (dashed) and contact (0, solid); the first contact marked. None when no result has it."""
+    checked = [(i, r) for i, r in enumerate(runs) if "clearance" in r.arrays]
+    if not checked:
+        return None
+    fig = Figure(figsize=(7.0, 4.0), layout="constrained")
+    ax = fig.add_subplot()
+    for i, r in checked:
+        ax.plot(r.arrays["t"], 1e3 * np.asarray(r.arrays["clearance"]), run_style(i), color=run_color(i), lw=1.5,
+                label=r.shown_label)
+    for m in sorted({margin_of(r) for _, r in checked} - {None}):
+        ax.axhline(1e3 * m, ls="--", color="0.35", lw=1.0, label=f"margin {1e3 * m:g} mm")
+    ax.axhline(0.0, ls="-", color="black", lw=1.0, label="contact")
+    for i, r in checked:
+        hit = r.meta.get("collision") or {}
+        if isinstance(hit.get("time"), (int, float)):  # a marker, not a line: the axes keep one line per result
+            ax.scatter([hit["time"]], [0.0], marker="X", s=60, color=run_color(i), edgecolor="black", zorder=3,
+                       label=f"{r.label}: first contact at {hit['time']:.2f} s")
+    ax.set(xlabel="time [s]", ylabel="smallest signed distance [mm]", title="Clearance of the closest pair")
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize="small")
+    fig.suptitle(_context(runs), fontsize="small")
+    return fig
+
+
 def make_figures(runs: list[Run], strobes: int = DEFAULT_STROBES) -> dict[str, Figure]:
     """All figures for ``runs``, by file stem."""
     figs = {"energy_integral": energy_figure(runs)}  # the paper's order: Fig. 3, Figs. 4-7, Fig. 8
@@ -200,6 +260,9 @@ def make_figures(runs: list[Run], strobes: int = DEFAULT_STROBES) -> dict[str, F
     figs["joints"] = joints_figure(runs)
     figs["spectral_radius"] = spectral_figure(runs)
     figs["sigma_min"] = sigma_figure(runs)
+    clearance = clearance_figure(runs)
+    if clearance is not None:
+        figs["clearance"] = clearance
     figs.update(cost_figures(runs))  # the cost minimised, torques and power, when it is not kinetic energy
     base = base_figure(runs)
     if base is not None:

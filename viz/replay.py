@@ -8,7 +8,11 @@ for 3D arms, seen from the front), in the order given:
 - ``ghosts/K``: N see-through copies at evenly spaced times, in the result's colour
   (the stroboscopic view of the paper's Figures 4-7);
 - ``path``: the reference path (dark dots); ``trace``: the end-effector trace (a line
-  in the result's colour).
+  in the result's colour);
+- ``scene/obstacles/NAME``: the obstacles of the result's ``scene`` section, see-through
+  grey (:mod:`viz.obstacles`). A run that touched something has the links of its first
+  contact drawn red for the whole run (and see-through red on its ghosts from the contact
+  time on), and the obstacle of that pair tinted red.
 
 The whole scene is shifted so that its centre is at the world origin, which is what
 meshcat's orbit camera looks at. The page holds each mesh once, however many runs and
@@ -25,6 +29,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+import coal
 import meshcat
 import meshcat.geometry as mg
 import meshcat.transformations as tf
@@ -37,9 +42,10 @@ from pinocchio.visualize import MeshcatVisualizer
 
 from .basepose import base_box, base_transforms, box_corners, world_ee, world_skeleton
 from .files import write_text_atomic
+from .obstacles import bound_points, draw_obstacles, hit_bodies, scene_of
 from .page import light_page
 from .runs import Run, evenly_spaced
-from .scene import arm_geometry, reference_points
+from .scene import HIT_COLOR, arm_geometry, marked_visual, reference_points
 from .style import DEFAULT_GHOSTS, rgb, run_color
 from .window import offline_visualizer
 
@@ -48,7 +54,7 @@ from .window import offline_visualizer
 GHOST_OPACITY_PLANAR = 0.3
 BASE_COLOR = 0x8C8C94  # a free base's box
 GHOST_COVERAGE_3D = 0.75
-PARTS = ("robot", "ghosts", "path", "trace")
+PARTS = ("robot", "ghosts", "path", "trace", "scene")
 FOV = 35.0  # vertical field of view, degrees (meshcat's default 75 distorts a close-up arm)
 _ASPECT = 1.4  # assumed width / height of the browser window when framing (narrow, to keep margins)
 
@@ -76,7 +82,7 @@ class Replay:
         return [len(range(0, len(r.arrays["t"]), self.stride)) for r in self.runs]
 
     def set_visible(self, part: str, visible: bool) -> None:
-        """Show or hide one part (``robot``, ``ghosts``, ``path``, ``trace``) of every run."""
+        """Show or hide one part (``robot``, ``ghosts``, ``path``, ``trace``, ``scene``) of every run."""
         if part not in PARTS:
             raise ValueError(f"unknown part '{part}'; use one of {', '.join(PARTS)}")
         for group in self.groups:
@@ -123,7 +129,8 @@ def build_replay(
     for i, (run, offset) in enumerate(zip(runs, offsets, strict=True)):
         group = root[f"run{i}_{re.sub(r'[^A-Za-z0-9_.-]+', '_', run.label)}"]
         group.set_transform(tf.translation_matrix(offset))
-        _draw_run(run, group, run_color(i), ghosts, animation, stride)
+        near = (extents[i].min(0) + extents[i].max(0)) / 2  # where a plane's slab is centred
+        _draw_run(run, group, run_color(i), ghosts, animation, stride, near)
         groups.append(group.path.lower())
     eye = _camera(vis, everything - centre, planar)
     vis.window.send(_FlatAnimation(animation, play=play, repetitions=1))
@@ -131,11 +138,14 @@ def build_replay(
 
 
 def _draw_run(run: Run, group: meshcat.Visualizer, colour: str, ghosts: int, animation: Animation,
-              stride: int) -> None:
+              stride: int, near: np.ndarray) -> None:
     robot, q = run.robot, run.arrays["q"]
     geom = arm_geometry(robot)
+    hit = hit_bodies(run)
+    links = frozenset(hit & {f.name for f in geom.model.frames})  # the arm's, not an obstacle
+    draw_obstacles(group["scene/obstacles"], run, near)
     # Pinocchio's visualizer turns URDF visuals (primitives, .dae/.stl meshes) into meshcat objects.
-    arm = MeshcatVisualizer(geom.model, None, geom.visual)
+    arm = MeshcatVisualizer(geom.model, None, marked_visual(geom, links) if links else geom.visual)
     arm.initViewer(viewer=group)
     arm.loadViewerModel(rootNodeName="robot")
     arm.display(robot.to_pin(q[0]))
@@ -143,20 +153,25 @@ def _draw_run(run: Run, group: meshcat.Visualizer, colour: str, ghosts: int, ani
     if poses is not None:
         size, com = base_box(run)
         group["robot"].set_transform(poses[0])
-        group["robot/base_box"].set_object(mg.Box(size), mg.MeshLambertMaterial(color=BASE_COLOR))
+        box = HIT_COLOR if "floating_base" in hit else BASE_COLOR
+        group["robot/base_box"].set_object(mg.Box(size), mg.MeshLambertMaterial(color=box))
         group["robot/base_box"].set_transform(tf.translation_matrix(com))
     ghost = _GhostVisualizer(geom.model, None, geom.ghost)
     ghost.stl = geom.ghost_stl
     ghost.initViewer(viewer=group)
     picks = evenly_spaced(len(q), ghosts)
     alpha = GHOST_OPACITY_PLANAR if run.task == "xy" else 1 - (1 - GHOST_COVERAGE_3D) ** (1 / max(len(picks), 1))
+    contact = (run.meta.get("collision") or {}).get("time")
     for k, idx in enumerate(picks):
         ghost.loadViewerModel(rootNodeName=f"ghosts/{k}", visual_color=[*rgb(colour), alpha])
         ghost.display(robot.to_pin(q[idx]))
+        touched = contact is not None and run.arrays["t"][idx] >= contact - 1e-9  # at or after the first contact
+        if touched:
+            _redden(ghost, group[f"ghosts/{k}"], links, alpha)
         if poses is not None:
             group[f"ghosts/{k}"].set_transform(poses[idx])
-            group[f"ghosts/{k}/base_box"].set_object(
-                mg.Box(size), mg.MeshLambertMaterial(color=BASE_COLOR, transparent=True, opacity=alpha))
+            group[f"ghosts/{k}/base_box"].set_object(mg.Box(size), mg.MeshLambertMaterial(
+                color=box if touched else BASE_COLOR, transparent=True, opacity=alpha))
             group[f"ghosts/{k}/base_box"].set_transform(tf.translation_matrix(com))
     ref = reference_points(robot, run.arrays["x_ref"], q[0])
     dots = ref[:: max(1, len(ref) // 100)]
@@ -167,6 +182,17 @@ def _draw_run(run: Run, group: meshcat.Visualizer, colour: str, ghosts: int, ani
     group["trace"].set_object(mg.Line(mg.PointsGeometry(trace.T.astype(np.float32)),
                                       mg.LineBasicMaterial(color=int(colour[1:], 16))))
     _animate(arm, run, group, animation, stride, poses)
+
+
+def _redden(ghost: MeshcatVisualizer, node: meshcat.Visualizer, links: frozenset[str], alpha: float) -> None:
+    """Redraw one ghost's links ``links`` see-through red (a ghost at or after the run's first contact)."""
+    for g in ghost.visual_model.geometryObjects:
+        if ghost.model.frames[g.parentFrame].name not in links:
+            continue
+        shape = ghost.loadPrimitive(g) if isinstance(g.geometry, coal.ShapeBase) else ghost.loadMeshFromFile(g)
+        if isinstance(shape, mg.Geometry):  # not a .dae: meshcat would keep the file's materials
+            node[f"visuals/{g.name}"].set_object(shape, mg.MeshLambertMaterial(
+                color=HIT_COLOR, transparent=True, opacity=max(alpha, 0.5)))
 
 
 class _GhostVisualizer(MeshcatVisualizer):
@@ -223,7 +249,7 @@ def stride_for_rate(dt: float, fps: float) -> int:
 
 
 def _extent_points(run: Run, ghosts: int) -> np.ndarray:
-    """Points spanned by a run: the arm's skeleton at a few times, the path and the trace."""
+    """Points spanned by a run: the arm's skeleton at a few times, the path, the trace and bounded obstacles."""
     robot, q = run.robot, run.arrays["q"]
     idx = np.union1d(evenly_spaced(len(q), ghosts), evenly_spaced(len(q), 40))
     poses = base_transforms(run)
@@ -231,6 +257,7 @@ def _extent_points(run: Run, ghosts: int) -> np.ndarray:
     pts.append(reference_points(robot, run.arrays["x_ref"], q[0]))
     if poses is not None:
         pts.append(box_corners(run, poses, idx))
+    pts += [bound_points(ob) for ob in scene_of(run)]
     return np.vstack(pts)
 
 
@@ -284,7 +311,8 @@ def _legend(runs: list[Run]) -> str:
             'background:rgba(255,255,255,0.85);font:13px sans-serif;border-radius:4px">'
             + "".join(rows)
             + '<div style="color:#555">left to right; ghosts: evenly spaced times; '
-            "play: Open Controls &rarr; Animations</div></div>")
+            + ("red: the bodies of a run's first contact; " if any(hit_bodies(r) for r in runs) else "")
+            + "play: Open Controls &rarr; Animations</div></div>")
 
 
 def serve(runs: list[Run], ghosts: int = DEFAULT_GHOSTS, stride: int = 1, html: str | Path | None = None) -> None:

@@ -110,6 +110,46 @@ def _decimated_stl(path: str, faces: int) -> bytes:
     return mesh.simplify_quadric_decimation(face_count=faces).export(file_type="stl")
 
 
+HIT_RGBA = (1.0, 0.1, 0.1, 1.0)  # a link in the run's collision pair: brighter than any URDF red
+HIT_COLOR = sum(int(c * 255) << s for c, s in zip(HIT_RGBA[:3], (16, 8, 0), strict=True))  # as Pinocchio writes it
+
+
+def link_of(geom: ArmGeometry, g: pin.GeometryObject) -> str:
+    """The link (body frame) a geometry object hangs on."""
+    return geom.model.frames[g.parentFrame].name
+
+
+def marked_visual(geom: ArmGeometry, links: frozenset[str]) -> pin.GeometryModel:
+    """The arm's visual model with the links ``links`` red (:data:`HIT_RGBA`), for the whole run.
+
+    meshcat draws a .dae file with the file's own materials, so a link drawn from .dae files is drawn
+    from its collision geometry instead (the very bodies that touched), in red.
+    """
+    solid = {link_of(geom, c) for c in geom.ghost.geometryObjects if not c.meshPath.lower().endswith(".dae")}
+    out, swapped = pin.GeometryModel(), set()
+    for g in geom.visual.geometryObjects:
+        g = g.copy()
+        link = link_of(geom, g)
+        if link in links and g.meshPath.lower().endswith(".dae") and link in solid:
+            swapped.add(link)
+            continue
+        if link in links:
+            _paint(g)
+        out.addGeometryObject(g)
+    for c in geom.ghost.geometryObjects:
+        if link_of(geom, c) in swapped:
+            c = c.copy()
+            c.name += "_collision"
+            _paint(c)
+            out.addGeometryObject(c)
+    return out
+
+
+def _paint(g: pin.GeometryObject) -> None:
+    g.meshColor = np.array(HIT_RGBA)
+    g.overrideMaterial = True
+
+
 def skeleton(robot: pmke.Robot, q: np.ndarray) -> np.ndarray:
     """World positions (k x 3) of the world origin, each joint origin and the end effector.
 

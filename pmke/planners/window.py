@@ -19,6 +19,11 @@ last sample left out). Constraints: the end effector on the reference at every s
 ``x_ref(t0 + k dT) - x(q_k) = 0``. Derivatives are analytic: the cost's own
 (dM/dq through Pinocchio's RNEA derivatives), constraint Jacobians from the task
 Jacobian (with ``Jlog3`` for orientation rows).
+
+With collision geometry (``robot.collision``, unless ``avoid: false``) every sample must also
+keep each pair at least its margin apart: an exterior penalty ``w/2 (margin - d)^2``, ``w``
+far above the cost (:class:`~pmke.planners.penalty.ClearancePenalty`), so the prediction does
+not aim through an obstacle; between samples the IK step's dampers keep the spline's motion clear.
 """
 
 from __future__ import annotations
@@ -26,11 +31,14 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
+from ..collision import avoided
 from ..costs import Cost, TorqueCost, get_cost, sample_terms, stage_derivatives
 from ..model import ArmModel
+from .penalty import ClearancePenalty
 from .splinecost import spline_terms
 
 MIDPOINT = 0.5
+CLEARANCE_WEIGHT = 1e3  # the clearance penalty per m^2, in the optimiser's scaled units
 
 
 class WindowProblem:
@@ -64,6 +72,10 @@ class WindowProblem:
         # Scale so the optimiser sees numbers of order |dq|^2 whatever the arm's inertia.
         self.scale = self.dT / max(self.n * self.cost.curvature(robot, self.q0), 1e-12)
         self._ckey: bytes | None = None
+        cm = avoided(robot)
+        self.clearance = ClearancePenalty(robot, cm) if cm is not None else None
+        if self.clearance is not None:  # a millimetre short weighs like a hundredth of a rad^2 step
+            self.clearance.weight = CLEARANCE_WEIGHT / self.scale
 
     def configurations(self, z: np.ndarray) -> np.ndarray:
         """(h+1, n): q_0 followed by the unknowns."""
@@ -71,11 +83,19 @@ class WindowProblem:
 
     def energy(self, z: np.ndarray) -> float:
         """Unscaled window cost, in the cost's unit (J s for kinetic energy)."""
-        return self.objective(z)[0] / self.scale
+        return self._cost(self.configurations(z))[0] / self.scale
 
     def objective(self, z: np.ndarray) -> tuple[float, np.ndarray]:
-        """Scaled window cost and its gradient with respect to z."""
+        """Scaled window cost (with the clearance penalty) and its gradient with respect to z."""
         Q = self.configurations(z)
+        total, grad = self._cost(Q)
+        if self.clearance is not None:
+            g = np.zeros_like(Q)
+            self.clearance.add_terms(Q, g, np.zeros((len(Q), self.n, self.n)))
+            total, grad = total + self.clearance.value(Q) * self.scale, grad + g[1:].ravel() * self.scale
+        return total, grad
+
+    def _cost(self, Q: np.ndarray) -> tuple[float, np.ndarray]:
         if self.on_spline:
             total, grad, _ = spline_terms(self.cost, self.robot, Q, self.spans, self.ends["v_before"], self.a0,
                                           hessian=False)

@@ -60,10 +60,23 @@ class _Point:
         self.H2 = np.zeros((max(h - 1, 0), n, n))  # H2[k] = d2E / dq_{k+2} dq_k (costs of the torques)
         self.E = 0.0
         self.Hfull = None  # a dense Hessian of the unknowns, (h n, h n), in place of the blocks
+        self._cost_terms(p, Q)
+        if p.clearance is not None:  # the samples' clearance penalty (window.py), its Gauss-Newton blocks
+            Hc = np.zeros((h + 1, n, n))
+            self.E += p.clearance.value(Q)
+            p.clearance.add_terms(Q, self.g, Hc)
+            if self.Hfull is None:
+                self.Hd += Hc
+            else:
+                for k in range(h):
+                    self.Hfull[k * n:(k + 1) * n, k * n:(k + 1) * n] += Hc[k + 1]
+
+    def _cost_terms(self, p: WindowProblem, Q: np.ndarray) -> None:
+        h, n = p.h, p.n
         if p.on_spline:
             self.E, g, H = spline_terms(p.cost, p.robot, Q, p.spans, p.ends["v_before"], p.a0)
             self.g[:] = g
-            self.Hfull = H[n:, n:]
+            self.Hfull = H[n:, n:].copy()
             return
         if isinstance(p.cost, TorqueCost):  # three samples per term; Gauss-Newton blocks
             self.E, self.g, self.Hd, self.Hl, self.H2 = sample_terms(p.cost, p.robot, Q, p.spans, **p.ends)
