@@ -128,8 +128,7 @@ class CollisionModel:
         self.pmodel, self.geom, self.settings, self.obstacles = pmodel, geom, settings, obstacles
         self.data = pmodel.createData()
         self.gdata = pin.GeometryData(geom)
-        for req in self.gdata.distanceRequests:  # tight: the distances' derivatives come from their witnesses
-            req.enable_nearest_points = True
+        for req in self.gdata.distanceRequests:  # tight: the distances' derivatives come from their witness points
             req.gjk_tolerance = req.epa_tolerance = GJK_TOLERANCE
         objects = geom.geometryObjects
         self.body = [body_name(pmodel, g) for g in objects]
@@ -242,11 +241,11 @@ def build_pairs(pmodel: pin.Model, geom: pin.GeometryModel, settings: CollisionS
             ja, jb = a.parentJoint, b.parentJoint
             if ja == jb or frozenset((na, nb)) in disabled:
                 continue
-            if (pmodel.parents[ja] == jb and ja > 0) or (pmodel.parents[jb] == ja and jb > 0):
-                continue  # next to each other across one joint
             arm_pair = na not in obstacle_names and nb not in obstacle_names
             if arm_pair and not settings.self_collision:
                 continue
+            if arm_pair and ((pmodel.parents[ja] == jb and ja > 0) or (pmodel.parents[jb] == ja and jb > 0)):
+                continue  # two links next to each other across one joint
             geom.addCollisionPair(pin.CollisionPair(i, k))
     if srdf and settings.self_collision:
         pin.removeCollisionPairs(pmodel, geom, srdf)

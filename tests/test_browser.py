@@ -206,6 +206,7 @@ def test_three_planner_page_is_light_and_draws_every_arm_in_time(tmp_path, confi
 OBSTACLE_PROBE = """<script>
 (function probe() {
   if (!viewer.animator.actions.length) return setTimeout(probe, 50);
+  viewer.scene.updateMatrixWorld(true);  // the last commands' poses, even before the next frame is drawn
   const runs = viewer.scene.getObjectByName("pmke").children.map(g => {
     const out = {obstacles: {}, links: {}};
     g.traverse(o => {

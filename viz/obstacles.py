@@ -24,6 +24,8 @@ import numpy as np
 import pinocchio as pin
 import trimesh
 
+from pmke.exceptions import ResultError
+
 from .runs import Run
 
 OBSTACLE_COLOR = 0x9A9CA4  # neutral grey
@@ -105,8 +107,16 @@ def geometry(ob: dict[str, Any]) -> mg.Geometry:
     if shape == "plane":
         return mg.Box(list(PLANE_SLAB))
     if shape == "mesh":
-        return _Placed(_mesh_file(Path(ob["file"])), np.diag([*[float(ob.get("scale", 1.0))] * 3, 1.0]))
+        return _Placed(_mesh_file(_mesh_path(ob)), np.diag([*[float(ob.get("scale", 1.0))] * 3, 1.0]))
     raise ValueError(f"obstacle '{ob.get('name')}': unknown shape '{shape}'")
+
+
+def _mesh_path(ob: dict[str, Any]) -> Path:
+    """A mesh obstacle's file, which result.json names by its absolute path: a moved result may have lost it."""
+    path = Path(str(ob.get("file")))
+    if not path.is_file():
+        raise ResultError(f"obstacle '{ob.get('name')}': no such mesh file {path}")
+    return path
 
 
 def _mesh_file(path: Path) -> mg.Geometry:
@@ -154,7 +164,7 @@ def bound_points(ob: dict[str, Any]) -> np.ndarray:
         r, h = float(ob["radius"]), 0.5 * float(ob["length"]) + (float(ob["radius"]) if shape == "capsule" else 0.0)
         lo, hi = np.array([-r, -r, -h]), np.array([r, r, h])
     else:
-        bounds = trimesh.load(Path(ob["file"]), force="mesh").bounds * float(ob.get("scale", 1.0))
+        bounds = trimesh.load(_mesh_path(ob), force="mesh").bounds * float(ob.get("scale", 1.0))
         lo, hi = bounds
     corners = np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
     T = pose(ob)

@@ -11,7 +11,7 @@ robot:
 path:
   type: line
   direction: [-0.05, 0.0, -1.0]
-  length: 0.5
+  length: 0.52
   duration: 10.0
 planner:
   name: pmke

@@ -1,5 +1,5 @@
 # Panda, 3D position task: the hand reaches 0.25 m forward into a shelf, between two boards
-# 22 cm apart, from the SRDF "default" pose. Without avoidance the wrist rises into the upper
+# 23 cm apart, from the SRDF "default" pose. Without avoidance the wrist rises into the upper
 # board on the way in; with it, every planner keeps clear (docs/collisions.md).
 robot:
   name: panda
@@ -8,7 +8,7 @@ robot:
   q_init: [0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5707, 0.785398]
 scene:
   - {name: lower_board, shape: box, size: [0.3, 0.6, 0.02], xyz: [0.6, 0.0, 0.41]}
-  - {name: upper_board, shape: box, size: [0.3, 0.6, 0.02], xyz: [0.6, 0.0, 0.65]}
+  - {name: upper_board, shape: box, size: [0.3, 0.6, 0.02], xyz: [0.6, 0.0, 0.66]}
   - {name: back, shape: box, size: [0.02, 0.6, 0.26], xyz: [0.76, 0.0, 0.53]}
 path:
   type: line

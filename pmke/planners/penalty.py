@@ -104,19 +104,20 @@ class ClearancePenalty:
     """Collisions of the whole-path problem, as the limits: an exterior quadratic penalty.
 
     At every sample q_1..q_N each pair of the model's collision model (:mod:`pmke.collision`) nearer
-    than its margin costs ``w/2 (margin - d)^2`` (m^2 times ``weight``); the gradient is coal's witness
-    points' and the Gauss-Newton Hessian ``w grad d grad d^T`` sits on the diagonal blocks.
+    than ``reach`` (m; default its margin) costs ``w/2 (reach - d)^2`` (m^2 times ``weight``); the gradient
+    is coal's witness points' and the Gauss-Newton Hessian ``w grad d grad d^T`` sits on the diagonal blocks.
     """
 
-    def __init__(self, model, collision) -> None:
+    def __init__(self, model, collision, reach: float | None = None) -> None:
         self.model, self.cm = model, collision
+        self.reach = collision.margin if reach is None else reach
         self.weight = 0.0
 
     def _distances(self, Q: np.ndarray) -> np.ndarray:
         return np.array([self.cm.distances(self.model.geometry_configuration(q)) for q in Q[1:]])
 
     def value(self, Q: np.ndarray) -> float:
-        short = np.maximum(self.cm.margin - self._distances(Q), 0.0)
+        short = np.maximum(self.reach - self._distances(Q), 0.0)
         return 0.5 * self.weight * float(np.sum(short**2))
 
     def violation(self, Q: np.ndarray) -> float:
@@ -128,13 +129,13 @@ class ClearancePenalty:
         for i, q in enumerate(Q[1:], start=1):
             qpin = self.model.geometry_configuration(q)
             d = self.cm.distances(qpin)
-            near = np.flatnonzero(d < self.cm.margin)
+            near = np.flatnonzero(d < self.reach)
             if not near.size:
                 continue
             A = self.cm.gradients(qpin, near)
             S = self.model.geometry_velocity_map(q)
             if S is not None:
                 A = A @ S
-            short = self.cm.margin - d[near]
+            short = self.reach - d[near]
             g[i] -= self.weight * short @ A
             Hd[i] += self.weight * A.T @ A

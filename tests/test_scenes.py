@@ -1,0 +1,194 @@
+"""Scenes: bad scene input refused in one line; on configs/scenes the collision-blind motions collide and
+the collision-aware ones do not; random obstacles never let a motion marked ok through an independent check."""
+
+from __future__ import annotations
+
+import copy
+from functools import cache
+from pathlib import Path
+
+import coal
+import numpy as np
+import pinocchio as pin
+import pytest
+import yaml
+from conftest import PAPER, ROOT, URDF
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+import pmke
+
+SCENES = ROOT / "configs" / "scenes"
+SIM1 = yaml.safe_load((PAPER / "sim1.yaml").read_text())
+SIM1["robot"]["urdf"] = str(URDF)
+
+
+def _with(scene=None, collision=None, q_init=None) -> dict:
+    raw = copy.deepcopy(SIM1)
+    if scene is not None:
+        raw["scene"] = scene
+    if collision is not None:
+        raw["robot"]["collision"] = collision
+    if q_init is not None:
+        raw["robot"]["q_init"] = q_init
+    return raw
+
+
+BALL = {"name": "ball", "shape": "sphere", "radius": 0.02, "xyz": [0.0, 0.3, 0.0]}
+BAD = {
+    "unknown shape": (_with(scene=[{"name": "a", "shape": "cube", "size": [1, 1, 1]}]), ["scene[0].shape", "cube"]),
+    "size not positive": (_with(scene=[{"shape": "box", "size": [0.1, 0.0, 0.1]}]), ["scene[0].size", "> 0"]),
+    "radius NaN": (_with(scene=[{"shape": "sphere", "radius": float("nan")}]), ["scene[0].radius", "finite"]),
+    "missing mesh": (_with(scene=[{"shape": "mesh", "file": "nowhere.stl"}]), ["scene[0].file", "nowhere.stl"]),
+    "unknown key": (_with(scene=[dict(BALL, colour="red")]), ["scene[0].colour"]),
+    "rpy and quat": (_with(scene=[dict(BALL, rpy=[0, 0, 0], quat=[0, 0, 0, 1])]), ["scene[0]", "not both"]),
+    "quat not unit": (_with(scene=[dict(BALL, quat=[0, 0, 0, 2])]), ["scene[0].quat", "unit"]),
+    "two names alike": (_with(scene=[BALL, BALL]), ["scene[1].name", "ball"]),
+    "a name of a link": (_with(scene=[dict(BALL, name="link2")]), ["scene", "link2"]),
+    "scene not a list": (dict(_with(), scene={"shape": "box"}), ["scene", "list"]),
+    "unknown link in disabled_pairs": (_with(collision={"disabled_pairs": [["link1", "lnk3"]]}),
+                                       ["robot.collision.disabled_pairs", "lnk3"]),
+    "a pair of one name": (_with(collision={"disabled_pairs": [["link1"]]}), ["robot.collision.disabled_pairs[0]"]),
+    "negative margin": (_with(collision={"margin": -0.01}), ["robot.collision.margin", ">= 0"]),
+    "unknown collision key": (_with(collision={"slef": True}), ["robot.collision.slef", "self"]),
+    "q_init in collision": (_with(scene=[{"name": "post", "shape": "cylinder", "radius": 0.01, "length": 0.4,
+                                          "xyz": [0.1, 0.0, 0.07]}]), ["robot.q_init", "link1", "post", "deep"]),
+    "q_init within the margin": (_with(scene=[{"name": "post", "shape": "sphere", "radius": 0.01,
+                                               "xyz": [0.1, 0.028, 0.0]}], collision={"margin": 0.01}),
+                                 ["robot.q_init", "link1", "post", "closer than robot.collision.margin"]),
+    # a bead on the path's middle, in the end effector's plane (z = 0; link 3's bar rides 0.14 m above it)
+    "path into an obstacle": (_with(scene=[{"name": "bead", "shape": "sphere", "radius": 0.01,
+                                            "xyz": [0.4216, 0.0191, 0.0]}]), ["path runs into obstacle 'bead'", "t ="]),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_bad_scene_input_is_one_line(case, tmp_path, cli, one_line_error):
+    raw, needles = BAD[case]
+    cfg = tmp_path / "run.yaml"
+    cfg.write_text(yaml.safe_dump(raw))
+    out = tmp_path / "out"
+    one_line_error(cli("run", str(cfg), "--out", str(out)), *needles)
+    assert not out.exists()
+
+
+def test_a_mesh_obstacle_is_read_and_its_distance_is_its_hull_s(tmp_path):
+    """A unit cube written as an STL mesh, scaled to 4 cm and put 0.1 m beside link 1: the same distance as
+    the box shape there."""
+    import trimesh
+
+    path = tmp_path / "cube.stl"
+    trimesh.creation.box(extents=(1.0, 1.0, 1.0)).export(path)
+    mesh = pmke.config_from_dict(_with(scene=[{"name": "jig", "shape": "mesh", "file": str(path), "scale": 0.04,
+                                               "xyz": [0.088, 0.1, 0.0]}]))
+    box = pmke.config_from_dict(_with(scene=[{"name": "jig", "shape": "box", "size": [0.04] * 3,
+                                              "xyz": [0.088, 0.1, 0.0]}]))
+    q = np.zeros(3)
+    d_mesh = mesh.robot.collision.distances(mesh.robot.geometry_configuration(q))
+    d_box = box.robot.collision.distances(box.robot.geometry_configuration(q))
+    np.testing.assert_allclose(d_mesh, d_box, atol=1e-7)
+    assert d_box[box.robot.collision.names.index(("link1", "jig"))] == pytest.approx(0.1 - 0.0125 - 0.02, abs=1e-9)
+
+
+@cache
+def _scene(name: str, avoid: bool) -> pmke.Config:
+    raw = yaml.safe_load((SCENES / f"{name}.yaml").read_text())
+    raw["robot"].setdefault("collision", {})["avoid"] = avoid
+    return pmke.config_from_dict(raw, base=SCENES, source=SCENES / f"{name}.yaml")
+
+
+@cache
+def _run(name: str, planner: str, avoid: bool = True) -> pmke.Result:
+    return pmke.plan(_scene(name, avoid), planner)
+
+
+BLIND_COLLIDES = {"sim4_disc": "lsv", "panda_box": "pmke", "panda_shelf": "pmke", "panda_free_satellite": "lsv"}
+# on the free-flying spacecraft only LSV is valid yet: WPINV misses the path by 0.1 mm there with or without
+# the check, and PMKE's window, which steers the hand along the spacecraft, gives up the path (docs/collisions.md)
+AWARE = {"panda_free_satellite": ("lsv",)}
+
+
+@pytest.mark.parametrize("name", sorted(BLIND_COLLIDES))
+def test_a_blind_motion_collides_where_the_aware_ones_keep_clear(name):
+    blind = _run(name, BLIND_COLLIDES[name], False)
+    assert blind.status == "collision" and blind.metrics["collision"]["depth"] < 0
+    for planner in AWARE.get(name, ("lsv", "wpinv", "pmke")):
+        r = _run(name, planner)
+        assert r.ok, f"{planner}: {r.status_reason}"
+        assert r.metrics["min_distance"] > 0
+
+
+def test_global_finds_the_best_branch_the_post_leaves_open():
+    """sim4_disc: the blind optimum passes through the post; the aware one is valid and at or below PMKE."""
+    blind = _run("sim4_disc", "global", False)
+    assert blind.status == "collision"
+    best = _run("sim4_disc", "global")
+    assert best.ok, best.status_reason
+    assert best.kinetic_energy_integral <= _run("sim4_disc", "pmke").kinetic_energy_integral * (1 + 1e-9)
+    assert best.kinetic_energy_integral > blind.kinetic_energy_integral
+
+
+def _penetrates(cfg: pmke.Config, motion) -> bool:
+    """An independent check from q alone: coal on the URDF's link boxes and the obstacles, at every sample and
+    every midpoint."""
+    model = cfg.robot.model
+    data = model.createData()
+    geom = pin.buildGeomFromUrdf(model, str(URDF), pin.COLLISION)
+    links = [(g.parentJoint, g.placement, g.geometry) for g in geom.geometryObjects]
+    obstacles = [(ob.geometry(), coal.Transform3s(ob.placement.rotation, ob.placement.translation))
+                 for ob in cfg.robot.collision.obstacles]
+    Q = motion.q
+    mids = 0.5 * (Q[1:] + Q[:-1])
+    for q in np.vstack([Q, mids]):
+        pin.forwardKinematics(model, data, q)
+        for j, placement, shape in links:
+            M = data.oMi[j] * placement
+            for ob, pose in obstacles:
+                res = coal.DistanceResult()
+                if coal.distance(shape, coal.Transform3s(M.rotation, M.translation), ob, pose,
+                                 coal.DistanceRequest(), res) < 0:
+                    return True
+    return False
+
+
+@settings(max_examples=8, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.tuples(st.sampled_from(["sphere", "box"]), st.floats(0.15, 0.45), st.floats(-0.6, 1.2),
+                          st.floats(0.01, 0.05)), min_size=1, max_size=3),
+       st.sampled_from(["lsv", "pmke"]))
+def test_random_obstacles_never_let_a_colliding_motion_through(obstacles, planner):
+    """Boxes and spheres at random near the paper arm's reach (radius r from the shoulder, angle a): whatever a
+    planner returns, a motion marked ok passes the independent check, and a refused config is a one-line error."""
+    scene = []
+    for i, (shape, r, a, size) in enumerate(obstacles):
+        ob = {"name": f"o{i}", "shape": shape, "xyz": [r * np.cos(a), r * np.sin(a), 0.07]}
+        ob.update({"radius": size} if shape == "sphere" else {"size": [2 * size, 2 * size, 0.4]})
+        scene.append(ob)
+    raw = _with(scene=scene)
+    raw["path"]["duration"] = 2.0
+    try:
+        cfg = pmke.config_from_dict(raw)
+    except pmke.PmkeError as exc:
+        assert "\n" not in str(exc)
+        return
+    result = pmke.plan(cfg, planner)
+    assert np.all(np.isfinite(result.motion.q))
+    if result.ok:
+        assert not _penetrates(cfg, result.motion)
+    elif result.status != "collision":
+        assert result.status in ("tracking_failed", "singular", "limits_violated", "optimiser_failed")
+
+
+def test_the_scene_is_echoed_and_reloads(tmp_path):
+    r = _run("sim4_disc", "lsv")
+    echo = r.config
+    assert echo["scene"] == [{"name": "post", "shape": "cylinder", "radius": 0.04, "length": 0.4,
+                              "xyz": [0.24, -0.24, 0.07], "quat": [0.0, 0.0, 0.0, 1.0]}]
+    again = pmke.config_from_dict({k: echo[k] for k in ("robot", "path", "scene")} | {"planner": {"name": "lsv"}})
+    np.testing.assert_array_equal(pmke.plan(again, "lsv").motion.q, r.motion.q)
+
+
+def test_scene_files_are_in_the_docs():
+    docs = (ROOT / "docs" / "collisions.md").read_text()
+    for path in SCENES.glob("*.yaml"):
+        assert path.stem in docs, path.stem
+    assert Path(ROOT / "configs" / "scenes").is_dir()
