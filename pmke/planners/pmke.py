@@ -93,7 +93,7 @@ class _Predictor:
         self.spline = None
         self.pred, self.pred_from = np.zeros((0, robot.nv)), 0
         self.times_ms: list[float] = []
-        self.failed = 0
+        self.failed = self.clearance_dropped = 0
         self.messages: list[str] = []
 
     def secondary(self, i: int, q: np.ndarray, qd_hist: np.ndarray) -> np.ndarray | None:
@@ -121,7 +121,14 @@ class _Predictor:
         times = self._window_times(t0)
         targets = self.path.sample(times[1:])[0]
         problem = WindowProblem(robot, q, targets, np.diff(times), cfg.cost, v0, a0, cfg.torque_window)
-        res = self._solve(problem, self._warm_start(q, times[1:], targets))
+        z0 = self._warm_start(q, times[1:], targets)
+        res = self._solve(problem, z0)
+        if not res.success and problem.clearance is not None:
+            # the clearance term is the window's preference; where it leaves the window unsolvable, the window
+            # is solved without it and the IK step's dampers alone keep the motion clear
+            problem.clearance = None
+            res = self._solve(problem, z0)
+            self.clearance_dropped += 1
         feasible = np.all(np.isfinite(res.x)) and np.max(np.abs(problem.constraints(res.x))) < 1e-6
         if res.success and feasible:
             knots = problem.configurations(res.x)
@@ -185,6 +192,7 @@ class _Predictor:
         out = {
             "updates": len(self.times_ms),
             "failed_updates": self.failed,
+            **({"clearance_dropped": self.clearance_dropped} if self.clearance_dropped else {}),
             "update_time_ms": {"mean": float(ms.mean()), "max": float(ms.max())},
         }
         if self.messages:

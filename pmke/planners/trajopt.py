@@ -179,8 +179,10 @@ class PathProblem:
             if self.violation(Q) <= 1e-9 or res.message == "time limit" or res.message.startswith("abandoned") \
                     or cleanups >= _CLEANUPS:
                 break
-            self.limits.weight *= 100.0
-            if self.clearance is not None:
+            # raise only the penalty whose constraint still breaks: raising both stiffens the other for nothing
+            if self.limits.violation(Q) > 1e-9:
+                self.limits.weight *= 100.0
+            if self.clearance is not None and self.clearance.violation(Q) > 1e-9:
                 self.clearance.weight *= 100.0
         if self.violation(Q) > 1e-9:
             return PolishResult(Q, res.energy, total, False, f"limits violated ({res.message})")
