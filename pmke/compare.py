@@ -135,6 +135,7 @@ def _row(name: str, per: dict[str, Result | str], cost: str = "kinetic_energy") 
             "singular": bool(r.motion.singular),
             "singular_time": r.motion.singular_time,
             "max_tracking_error": r.metrics["max_tracking_error"],
+            **({"min_distance": r.metrics["min_distance"]} if "min_distance" in r.metrics else {}),
             "wall_time": r.wall_time,
             **({k: r.motion.diagnostics[k] for k in ("updates", "failed_updates") if k in r.motion.diagnostics}),
         }
@@ -156,8 +157,10 @@ def format_table(table: dict, markdown: bool = False) -> str:
     planners, ref = table["planners"], table["reference"]
     order = [ref] + [p for p in planners if p != ref]
     unit = table.get("unit", "J s")
-    head = (["config"] + [f"{p.upper()} [{unit}]" for p in order]
-            + ["worst tracking [m]", f"time [s] ({' / '.join(order)})", "not valid"])
+    clear = any("min_distance" in d for row in table["rows"] for d in row["planners"].values())
+    head = (["config"] + [f"{p.upper()} [{unit}]" for p in order] + ["worst tracking [m]"]
+            + ([f"closest [mm] ({' / '.join(order)})"] if clear else [])
+            + [f"time [s] ({' / '.join(order)})", "not valid"])
     body = []
     for row in table["rows"]:
         cells = [row["config"]]
@@ -165,6 +168,9 @@ def format_table(table: dict, markdown: bool = False) -> str:
             cells.append(_cell(row["planners"][p], p == row["reference"]))
         ran = [row["planners"][p] for p in order if "skipped" not in row["planners"][p]]
         cells.append(f"{max(d['max_tracking_error'] for d in ran):.1e}" if ran else "-")
+        if clear:  # the smallest signed distance of each planner's motion (docs/collisions.md)
+            cells.append(" / ".join(f"{row['planners'][p]['min_distance'] * 1e3:.1f}"
+                                    if "min_distance" in row["planners"][p] else "-" for p in order))
         cells.append(" / ".join(f"{row['planners'][p]['wall_time']:.2f}" if "skipped" not in row["planners"][p]
                                 else "-" for p in order))
         bad = [f"{p}: {d['status_reason'].split(';')[0]}" for p, d in row["planners"].items()

@@ -192,3 +192,20 @@ def test_scene_files_are_in_the_docs():
     for path in SCENES.glob("*.yaml"):
         assert path.stem in docs, path.stem
     assert Path(ROOT / "configs" / "scenes").is_dir()
+
+
+def test_compare_shows_each_planner_s_closest_approach(tmp_path, cli):
+    proc = cli("compare", str(SCENES / "sim4_disc.yaml"), "--planners", "lsv", "--out", str(tmp_path / "cmp"))
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    at = next(i for i, line in enumerate(lines) if "closest [mm] (lsv)" in line)
+    head, row = lines[at], lines[at + 2]
+    closest = float(row[head.index("closest"):].split()[0])
+    assert closest == pytest.approx(_run("sim4_disc", "lsv").metrics["min_distance"] * 1e3, abs=0.06)
+
+
+def test_without_self_collision_and_scene_nothing_is_checked():
+    """``self: false`` and no scene: no collision model at all, so every planner runs as it did before."""
+    cfg = pmke.config_from_dict(_with(collision={"self": False}))
+    assert cfg.robot.collision is None
+    assert "min_distance" not in pmke.plan(cfg, "lsv").metrics
