@@ -124,3 +124,21 @@ def on_a_free_base(robot):
     kind = "planar" if robot.task == "xy" else "free"
     pose = np.zeros(3 if kind == "planar" else 6)
     return FloatingArm(robot, BaseSpec(kind, 3.0, np.diag([0.04, 0.05, 0.06]), np.zeros(3), (0.2, 0.2, 0.2), pose))
+
+
+def sim1_raw(scene=None, collision=None, q_init=None) -> dict:
+    """The paper's sim 1 as a run-file mapping (the arm's URDF by absolute path), with a ``scene``, a
+    ``robot.collision`` section or another ``q_init`` when given."""
+    import copy
+
+    import yaml
+
+    raw = copy.deepcopy(yaml.safe_load((PAPER / "sim1.yaml").read_text()))
+    raw["robot"]["urdf"] = str(URDF)
+    if scene is not None:
+        raw["scene"] = scene
+    if collision is not None:
+        raw["robot"]["collision"] = collision
+    if q_init is not None:
+        raw["robot"]["q_init"] = q_init
+    return raw

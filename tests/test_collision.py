@@ -10,30 +10,16 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import yaml
-from conftest import PAPER, URDF
+from conftest import PAPER, URDF, sim1_raw
 
 import pmke
 from pmke.collision import clearance
 from pmke.motion import Motion
 
-SIM1 = yaml.safe_load((PAPER / "sim1.yaml").read_text())
-SIM1["robot"]["urdf"] = str(URDF)
-
-
-def _sim1(scene=None, collision=None, path=None) -> dict:
-    raw = copy.deepcopy(SIM1)
-    if scene is not None:
-        raw["scene"] = scene
-    if collision is not None:
-        raw["robot"]["collision"] = collision
-    if path is not None:
-        raw["path"] = path
-    return raw
-
 
 def test_a_sphere_beside_link_1_is_at_its_closed_form_distance():
     """Link 1's bar (0.176 x 0.025 x 0.01 m about x = 0.088) at q = 0, a sphere 0.1 m beside its middle."""
-    cfg = pmke.config_from_dict(_sim1(scene=[{"name": "ball", "shape": "sphere", "radius": 0.02,
+    cfg = pmke.config_from_dict(sim1_raw(scene=[{"name": "ball", "shape": "sphere", "radius": 0.02,
                                               "xyz": [0.088, 0.1, 0.0]}]))
     cm = cfg.robot.collision
     d = cm.distances(cfg.robot.geometry_configuration(np.zeros(3)))
@@ -101,7 +87,7 @@ def _planar_motion(q0: np.ndarray, q1: np.ndarray) -> Motion:
 def test_a_link_that_passes_through_an_obstacle_between_two_samples_is_caught():
     """Link 1 swings from -0.3 to +0.3 rad in one step past a thin post at angle 0: both samples are clear,
     the motion in between is not."""
-    raw = _sim1(scene=[{"name": "post", "shape": "cylinder", "radius": 0.005, "length": 0.4,
+    raw = sim1_raw(scene=[{"name": "post", "shape": "cylinder", "radius": 0.005, "length": 0.4,
                         "xyz": [0.15, 0.0, 0.07]}], collision={"self": False})
     raw["robot"]["q_init"] = [-0.3, 0.0, 0.0]
     cfg = pmke.config_from_dict(raw)
@@ -147,8 +133,3 @@ def test_self_collision_on_leaves_the_paper_runs_as_they_were(name):
         np.testing.assert_array_equal(a.motion.q, b.motion.q)
         assert a.metrics["min_distance"] > 0.1 and a.status == b.status
 
-
-def _blind(raw: dict) -> dict:
-    raw = copy.deepcopy(raw)
-    raw["robot"].setdefault("collision", {})["avoid"] = False
-    return raw

@@ -3,7 +3,6 @@ the collision-aware ones do not; random obstacles never let a motion marked ok t
 
 from __future__ import annotations
 
-import copy
 from functools import cache
 from pathlib import Path
 
@@ -12,52 +11,37 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import yaml
-from conftest import PAPER, ROOT, URDF
+from conftest import ROOT, URDF, sim1_raw
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import pmke
 
 SCENES = ROOT / "configs" / "scenes"
-SIM1 = yaml.safe_load((PAPER / "sim1.yaml").read_text())
-SIM1["robot"]["urdf"] = str(URDF)
-
-
-def _with(scene=None, collision=None, q_init=None) -> dict:
-    raw = copy.deepcopy(SIM1)
-    if scene is not None:
-        raw["scene"] = scene
-    if collision is not None:
-        raw["robot"]["collision"] = collision
-    if q_init is not None:
-        raw["robot"]["q_init"] = q_init
-    return raw
-
-
 BALL = {"name": "ball", "shape": "sphere", "radius": 0.02, "xyz": [0.0, 0.3, 0.0]}
 BAD = {
-    "unknown shape": (_with(scene=[{"name": "a", "shape": "cube", "size": [1, 1, 1]}]), ["scene[0].shape", "cube"]),
-    "size not positive": (_with(scene=[{"shape": "box", "size": [0.1, 0.0, 0.1]}]), ["scene[0].size", "> 0"]),
-    "radius NaN": (_with(scene=[{"shape": "sphere", "radius": float("nan")}]), ["scene[0].radius", "finite"]),
-    "missing mesh": (_with(scene=[{"shape": "mesh", "file": "nowhere.stl"}]), ["scene[0].file", "nowhere.stl"]),
-    "unknown key": (_with(scene=[dict(BALL, colour="red")]), ["scene[0].colour"]),
-    "rpy and quat": (_with(scene=[dict(BALL, rpy=[0, 0, 0], quat=[0, 0, 0, 1])]), ["scene[0]", "not both"]),
-    "quat not unit": (_with(scene=[dict(BALL, quat=[0, 0, 0, 2])]), ["scene[0].quat", "unit"]),
-    "two names alike": (_with(scene=[BALL, BALL]), ["scene[1].name", "ball"]),
-    "a name of a link": (_with(scene=[dict(BALL, name="link2")]), ["scene", "link2"]),
-    "scene not a list": (dict(_with(), scene={"shape": "box"}), ["scene", "list"]),
-    "unknown link in disabled_pairs": (_with(collision={"disabled_pairs": [["link1", "lnk3"]]}),
+    "unknown shape": (sim1_raw(scene=[{"name": "a", "shape": "cube", "size": [1, 1, 1]}]), ["scene[0].shape", "cube"]),
+    "size not positive": (sim1_raw(scene=[{"shape": "box", "size": [0.1, 0.0, 0.1]}]), ["scene[0].size", "> 0"]),
+    "radius NaN": (sim1_raw(scene=[{"shape": "sphere", "radius": float("nan")}]), ["scene[0].radius", "finite"]),
+    "missing mesh": (sim1_raw(scene=[{"shape": "mesh", "file": "nowhere.stl"}]), ["scene[0].file", "nowhere.stl"]),
+    "unknown key": (sim1_raw(scene=[dict(BALL, colour="red")]), ["scene[0].colour"]),
+    "rpy and quat": (sim1_raw(scene=[dict(BALL, rpy=[0, 0, 0], quat=[0, 0, 0, 1])]), ["scene[0]", "not both"]),
+    "quat not unit": (sim1_raw(scene=[dict(BALL, quat=[0, 0, 0, 2])]), ["scene[0].quat", "unit"]),
+    "two names alike": (sim1_raw(scene=[BALL, BALL]), ["scene[1].name", "ball"]),
+    "a name of a link": (sim1_raw(scene=[dict(BALL, name="link2")]), ["scene", "link2"]),
+    "scene not a list": (dict(sim1_raw(), scene={"shape": "box"}), ["scene", "list"]),
+    "unknown link in disabled_pairs": (sim1_raw(collision={"disabled_pairs": [["link1", "lnk3"]]}),
                                        ["robot.collision.disabled_pairs", "lnk3"]),
-    "a pair of one name": (_with(collision={"disabled_pairs": [["link1"]]}), ["robot.collision.disabled_pairs[0]"]),
-    "negative margin": (_with(collision={"margin": -0.01}), ["robot.collision.margin", ">= 0"]),
-    "unknown collision key": (_with(collision={"slef": True}), ["robot.collision.slef", "self"]),
-    "q_init in collision": (_with(scene=[{"name": "post", "shape": "cylinder", "radius": 0.01, "length": 0.4,
+    "a pair of one name": (sim1_raw(collision={"disabled_pairs": [["link1"]]}), ["robot.collision.disabled_pairs[0]"]),
+    "negative margin": (sim1_raw(collision={"margin": -0.01}), ["robot.collision.margin", ">= 0"]),
+    "unknown collision key": (sim1_raw(collision={"slef": True}), ["robot.collision.slef", "self"]),
+    "q_init in collision": (sim1_raw(scene=[{"name": "post", "shape": "cylinder", "radius": 0.01, "length": 0.4,
                                           "xyz": [0.1, 0.0, 0.07]}]), ["robot.q_init", "link1", "post", "deep"]),
-    "q_init within the margin": (_with(scene=[{"name": "post", "shape": "sphere", "radius": 0.01,
+    "q_init within the margin": (sim1_raw(scene=[{"name": "post", "shape": "sphere", "radius": 0.01,
                                                "xyz": [0.1, 0.028, 0.0]}], collision={"margin": 0.01}),
                                  ["robot.q_init", "link1", "post", "closer than robot.collision.margin"]),
     # a bead on the path's middle, in the end effector's plane (z = 0; link 3's bar rides 0.14 m above it)
-    "path into an obstacle": (_with(scene=[{"name": "bead", "shape": "sphere", "radius": 0.01,
+    "path into an obstacle": (sim1_raw(scene=[{"name": "bead", "shape": "sphere", "radius": 0.01,
                                             "xyz": [0.4216, 0.0191, 0.0]}]), ["path runs into obstacle 'bead'", "t ="]),
 }
 
@@ -79,9 +63,9 @@ def test_a_mesh_obstacle_is_read_and_its_distance_is_its_hull_s(tmp_path):
 
     path = tmp_path / "cube.stl"
     trimesh.creation.box(extents=(1.0, 1.0, 1.0)).export(path)
-    mesh = pmke.config_from_dict(_with(scene=[{"name": "jig", "shape": "mesh", "file": str(path), "scale": 0.04,
+    mesh = pmke.config_from_dict(sim1_raw(scene=[{"name": "jig", "shape": "mesh", "file": str(path), "scale": 0.04,
                                                "xyz": [0.088, 0.1, 0.0]}]))
-    box = pmke.config_from_dict(_with(scene=[{"name": "jig", "shape": "box", "size": [0.04] * 3,
+    box = pmke.config_from_dict(sim1_raw(scene=[{"name": "jig", "shape": "box", "size": [0.04] * 3,
                                               "xyz": [0.088, 0.1, 0.0]}]))
     q = np.zeros(3)
     d_mesh = mesh.robot.collision.distances(mesh.robot.geometry_configuration(q))
@@ -163,7 +147,7 @@ def test_random_obstacles_never_let_a_colliding_motion_through(obstacles, planne
         ob = {"name": f"o{i}", "shape": shape, "xyz": [r * np.cos(a), r * np.sin(a), 0.07]}
         ob.update({"radius": size} if shape == "sphere" else {"size": [2 * size, 2 * size, 0.4]})
         scene.append(ob)
-    raw = _with(scene=scene)
+    raw = sim1_raw(scene=scene)
     raw["path"]["duration"] = 2.0
     try:
         cfg = pmke.config_from_dict(raw)
@@ -206,6 +190,6 @@ def test_compare_shows_each_planner_s_closest_approach(tmp_path, cli):
 
 def test_without_self_collision_and_scene_nothing_is_checked():
     """``self: false`` and no scene: no collision model at all, so every planner runs as it did before."""
-    cfg = pmke.config_from_dict(_with(collision={"self": False}))
+    cfg = pmke.config_from_dict(sim1_raw(collision={"self": False}))
     assert cfg.robot.collision is None
     assert "min_distance" not in pmke.plan(cfg, "lsv").metrics

@@ -84,6 +84,7 @@ class _Run:
         self.deadline = self.t0 + cfg.time_limit - self.reserve
         self.until = self.t0 + 0.6 * cfg.time_limit - self.reserve
         self.fallback: tuple[str, np.ndarray] | None = None  # the first start that tracked the whole path
+        self.full_starts: list[tuple[str, np.ndarray]] = []  # every start on the full grid, unpolished
         self.row_time = 0.0  # seconds per sample of a projection onto the path, as measured
         # The coarse grid keeps every k-th sample, but never fewer than 100 steps.
         self.k = max(1, min(cfg.coarse_factor, self.N // 100))
@@ -194,8 +195,10 @@ class _Run:
         Q = make()
         if Q is None:
             return
-        if len(Q) == self.N + 1 and self.fallback is None:
-            self.fallback = (name, np.array(Q, float))
+        if len(Q) == self.N + 1:
+            self.full_starts.append((name, np.array(Q, float)))
+            if self.fallback is None:
+                self.fallback = self.full_starts[-1]
         Q = np.array(Q[self.idx] if len(Q) == self.N + 1 else Q, float)
         Q[0] = self.q_init
         began = time.perf_counter()
@@ -270,9 +273,14 @@ class _Run:
         timed_out = any("time limit" in n for n in self.notes)
         trouble = []
         if results:
-            _, name, res = min(results, key=lambda r: r[0])
+            (bad, _), name, res = min(results, key=lambda r: r[0])
             Q, extra = res.Q, {"full_grid_iterations": res.iterations, "message": res.message}
             timed_out = timed_out or res.message == "time limit"
+            start = self._best_valid_start(fine) if bad else None
+            if start is not None:  # every polish broke a limit or touched something: a valid start beats them
+                name, Q = start
+                self.notes.append(f"every polished motion broke a limit or touched something; the motion is "
+                                  f"start {name}'s, unpolished")
         else:
             name, Q = self._fallback(timed_out)
             extra = {"message": "no start could be polished on the full grid"}
@@ -294,6 +302,14 @@ class _Run:
         motion.trouble = trouble
         motion.diagnostics["optimisation_time_s"] = time.perf_counter() - self.t0
         return motion
+
+    def _best_valid_start(self, fine: PathProblem) -> tuple[str, np.ndarray] | None:
+        """The lowest-cost start on the full grid inside every limit and clear of every collision, or None."""
+        valid = [(fine.energy(Q), name, Q) for name, Q in self.full_starts if fine.violation(Q) <= 1e-9]
+        if not valid:
+            return None
+        _, name, Q = min(valid, key=lambda v: v[0])
+        return f"{name} (unpolished)", Q
 
     def _fallback(self, timed_out: bool) -> tuple[str, np.ndarray]:
         """When no start was polished on the full grid: the first start that tracked the whole path, unpolished,
