@@ -23,7 +23,7 @@ from viz.runs import evenly_spaced, load_runs
 pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed (apt-get install chromium)")
 
 BOX_PROBE = """<script>
-(function probe() {
+(function probe(last) {
   if (!viewer.animator.actions.length) return setTimeout(probe, 50);
   const boxes = {};
   viewer.scene.getObjectByName("pmke").traverse(o => {
@@ -34,7 +34,10 @@ BOX_PROBE = """<script>
     for (let x = o.parent; x && x.name !== "pmke"; x = x.parent) world.premultiply(x.matrix);
     boxes[path.join("/")] = Array.from(world.elements);
   });
-  document.body.dataset.boxes = JSON.stringify(boxes);
+  // the page applies its commands after the animation is loaded too: read the boxes once two reads agree
+  const text = JSON.stringify(boxes);
+  if (text !== last) return setTimeout(() => probe(text), 200);
+  document.body.dataset.boxes = text;
 })();
 </script>"""
 

@@ -16,4 +16,4 @@ planner:
   name: global
   dt: 0.01
   pmke: {cost: torque}                # the window minimises it too
-  global: {cost: torque, time_limit: 150}   # 40-60 s here: 200-iteration polishes on 1000 steps
+  global: {cost: torque, time_limit: 400}   # 100-150 s here: 200-iteration polishes on 1000 steps, with the self-collision term
