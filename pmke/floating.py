@@ -81,6 +81,7 @@ class FloatingArm(Robot):
 
     def __init__(self, arm: Robot, spec: BaseSpec) -> None:
         self.__dict__.update(arm.__dict__)  # joints, limits, task, URDF and the cost settings
+        self.collision = None  # the arm's hangs on the fixed model: pmke.collision builds one for the floating model
         self.arm, self.base_spec, self.nb = arm, spec, spec.nb
         root = pin.JointModelPlanar() if spec.kind == "planar" else pin.JointModelFreeFlyer()
         body = pin.Inertia(spec.mass, spec.com, spec.inertia) if spec.mass > 0 else None
