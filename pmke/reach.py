@@ -55,11 +55,15 @@ def _ik(robot: ArmModel, q: np.ndarray, x: np.ndarray, iters: int = 30) -> tuple
     return q, float(np.max(np.abs(robot.task_error(robot.kinematics(q)[0], x))))
 
 
+def _checked_times(path: TimedPath, dt: float) -> np.ndarray:
+    """The sample times the checks look at: at most MAX_SAMPLES, evenly spaced, the last included, s."""
+    n = path.steps(dt)
+    return np.unique(np.append(np.arange(0, n + 1, max(1, int(np.ceil(n / MAX_SAMPLES)))), n)) * dt
+
+
 def check_reachable(robot: ArmModel, path: TimedPath, q_init: np.ndarray, dt: float) -> None:
     """PathError at the first sample (of up to :data:`MAX_SAMPLES`) that no configuration within the limits reaches."""
-    n = path.steps(dt)
-    idx = np.unique(np.append(np.arange(0, n + 1, max(1, int(np.ceil(n / MAX_SAMPLES)))), n))
-    t = idx * dt
+    t = _checked_times(path, dt)
     xs = path.sample(t)[0]
     rng = np.random.default_rng(0)
     lo, hi = _box(robot)
@@ -83,14 +87,13 @@ def check_clear_path(robot: ArmModel, path: TimedPath, q_init: np.ndarray, dt: f
     cm = getattr(robot, "collision", None)
     if cm is None or not cm.obstacles:
         return
-    n = path.steps(dt)
-    idx = np.unique(np.append(np.arange(0, n + 1, max(1, int(np.ceil(n / MAX_SAMPLES)))), n))
-    xs = path.sample(idx * dt)[0]
+    times = _checked_times(path, dt)
+    xs = path.sample(times)[0]
     point, req = coal.Sphere(1e-9), coal.DistanceRequest()
     shapes = [(ob, ob.geometry(), coal.Transform3s(ob.placement.rotation, ob.placement.translation))
               for ob in cm.obstacles]
     height = float(robot.frame_placement(q_init).translation[2])
-    for ti, x in zip(idx * dt, xs, strict=True):
+    for ti, x in zip(times, xs, strict=True):
         p = np.append(x[:2], height) if robot.task == "xy" else np.asarray(x[:3], float)
         at = coal.Transform3s(np.eye(3), p)
         for ob, shape, pose in shapes:

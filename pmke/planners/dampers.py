@@ -16,6 +16,8 @@ from typing import Any
 import daqp
 import numpy as np
 
+from ..collision import near_gradients
+
 Tracker = Any  # a pmke.planners.tracker.Tracker (its robot, collision, dt and threshold are read)
 
 _EQ, _SOFT, _INF = 5, 8, 1e30  # daqp's senses of an equality row and a soft one; its infinity
@@ -24,18 +26,9 @@ _EQ, _SOFT, _INF = 5, 8, 1e30  # daqp's senses of an equality row and a soft one
 def dampers(tracker: Tracker, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Rows ``A`` (k, n) and bounds ``b`` (k,) of the dampers ``A dq >= b`` at ``q``, and the pairs' distances
     ``d`` (k,, m); none when nothing is near."""
-    robot, cm = tracker.robot, tracker.collision
-    s = cm.settings
-    qpin = robot.geometry_configuration(q)
-    d = cm.distances(qpin)
-    near = np.flatnonzero(d < s.margin + s.influence)
-    if not near.size:
-        return np.zeros((0, robot.nv)), np.zeros(0), np.zeros(0)
-    A = cm.gradients(qpin, near)
-    S = robot.geometry_velocity_map(q)
-    if S is not None:
-        A = A @ S
-    return A, -s.damper_speed * tracker.dt * (d[near] - s.margin) / s.influence, d[near]
+    s = tracker.collision.settings
+    d, A = near_gradients(tracker.robot, q, s.margin + s.influence)
+    return A, -s.damper_speed * tracker.dt * (d - s.margin) / s.influence, d
 
 
 def avoid(tracker: Tracker, q: np.ndarray, J: np.ndarray, e: np.ndarray, dq0: np.ndarray | None,

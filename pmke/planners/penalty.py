@@ -23,6 +23,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..collision import near_gradients
+
 MARGIN = 1e-3
 ACCEL_MARGIN = 1e-2
 
@@ -127,15 +129,7 @@ class ClearancePenalty:
     def add_terms(self, Q: np.ndarray, g: np.ndarray, Hd: np.ndarray) -> None:
         """Add the penalty's gradient and Gauss-Newton diagonal blocks for samples 1..N in place."""
         for i, q in enumerate(Q[1:], start=1):
-            qpin = self.model.geometry_configuration(q)
-            d = self.cm.distances(qpin)
-            near = np.flatnonzero(d < self.reach)
-            if not near.size:
-                continue
-            A = self.cm.gradients(qpin, near)
-            S = self.model.geometry_velocity_map(q)
-            if S is not None:
-                A = A @ S
-            short = self.reach - d[near]
-            g[i] -= self.weight * short @ A
-            Hd[i] += self.weight * A.T @ A
+            d, A = near_gradients(self.model, q, self.reach)
+            if d.size:
+                g[i] -= self.weight * (self.reach - d) @ A
+                Hd[i] += self.weight * A.T @ A
