@@ -3,7 +3,7 @@
 import sys
 from pathlib import Path
 
-from pmke.bench import bench, format_bench
+from pmke.studies.bench import bench, format_bench
 
 config = sys.argv[1] if len(sys.argv) > 1 else Path(__file__).resolve().parents[1] / "configs/paper/sim1.yaml"
 print(format_bench(bench(config)))

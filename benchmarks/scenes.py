@@ -17,7 +17,7 @@ import time
 from pathlib import Path
 
 import pmke
-from pmke.yamlio import read_yaml
+from pmke.config.yamlio import read_yaml
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENES = ROOT / "configs" / "scenes"

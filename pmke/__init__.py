@@ -4,12 +4,11 @@ Data flows one way: config -> robot, path, planner -> motion -> metrics ->
 report, plots, replay.
 """
 
-from .api import plan
-from .bench import bench
-from .compare import format_table, run_compare
-from .config import Config, config_from_dict, load_config
-from .costs import COSTS, Cost, get_cost
-from .exceptions import (
+from pmke import compat
+from pmke.api import plan
+from pmke.config.runfile import Config, config_from_dict, load_config
+from pmke.costs import COSTS, Cost, get_cost
+from pmke.exceptions import (
     ConfigError,
     PathError,
     PlannerError,
@@ -19,11 +18,13 @@ from .exceptions import (
     SettingsError,
     SweepError,
 )
-from .export import export, trajectory
-from .model import ArmModel
-from .planners import PLANNERS, GlobalSettings, LSVSettings, PMKESettings, make_planner
-from .result import Result, load_result
-from .robot import Robot, load_robot
+from pmke.io.export import export, trajectory
+from pmke.io.result import Result, load_result
+from pmke.model.interface import ArmModel
+from pmke.model.robot import Robot, load_robot
+from pmke.planners import PLANNERS, GlobalSettings, LSVSettings, PMKESettings, make_planner
+from pmke.studies.bench import bench
+from pmke.studies.compare import format_table, run_compare
 
 __all__ = [
     "COSTS", "PLANNERS", "ArmModel", "Config", "ConfigError", "Cost", "GlobalSettings", "LSVSettings",
@@ -44,3 +45,6 @@ def __getattr__(name: str):
 
         return getattr(importlib.import_module(_LAZY[name]), name)
     raise AttributeError(f"module 'pmke' has no attribute {name!r}")
+
+
+compat.install()  # the module paths of pmke 0.1 for one release (pmke.robot, pmke.config, ...)

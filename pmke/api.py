@@ -5,11 +5,11 @@ from __future__ import annotations
 import time
 from pathlib import Path, PurePath
 
-from . import metrics, validate
-from .config import Config, config_from_dict, load_config
-from .exceptions import ConfigError
-from .planners import Progress, make_planner
-from .result import Result
+from pmke.config.runfile import Config, config_from_dict, load_config
+from pmke.evaluate import metrics, validate
+from pmke.exceptions import ConfigError
+from pmke.io.result import Result
+from pmke.planners import Progress, make_planner
 
 
 def as_config(config: Config | dict | str | Path) -> Config:

@@ -18,12 +18,9 @@ for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
 import pytest  # noqa: E402
 
 import pmke  # noqa: E402
-from pmke.cli import main  # noqa: E402
+from pmke.cli.main import main  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
-PAPER = ROOT / "configs" / "paper"
-ARMS = ROOT / "configs" / "arms"
-URDF = ROOT / "robots" / "space3dof.urdf"
+from helpers import ARMS, PAPER, URDF  # noqa: E402
 
 
 @cache
@@ -115,30 +112,5 @@ def one_line_error():
     return _one_line_error
 
 
-def on_a_free_base(robot):
-    """``robot`` on a free-floating base (3 kg; planar for xy tasks): for the costs only a free base has."""
-    import numpy as np
-
-    from pmke.floating import BaseSpec, FloatingArm
-
-    kind = "planar" if robot.task == "xy" else "free"
-    pose = np.zeros(3 if kind == "planar" else 6)
-    return FloatingArm(robot, BaseSpec(kind, 3.0, np.diag([0.04, 0.05, 0.06]), np.zeros(3), (0.2, 0.2, 0.2), pose))
 
 
-def sim1_raw(scene=None, collision=None, q_init=None) -> dict:
-    """The paper's sim 1 as a run-file mapping (the arm's URDF by absolute path), with a ``scene``, a
-    ``robot.collision`` section or another ``q_init`` when given."""
-    import copy
-
-    import yaml
-
-    raw = copy.deepcopy(yaml.safe_load((PAPER / "sim1.yaml").read_text()))
-    raw["robot"]["urdf"] = str(URDF)
-    if scene is not None:
-        raw["scene"] = scene
-    if collision is not None:
-        raw["robot"]["collision"] = collision
-    if q_init is not None:
-        raw["robot"]["q_init"] = q_init
-    return raw

@@ -6,9 +6,10 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import PAPER
 
 import pmke
+
+from helpers import PAPER
 
 
 @pytest.fixture

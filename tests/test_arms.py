@@ -6,10 +6,11 @@ from functools import cache
 
 import numpy as np
 import pytest
-from conftest import ARMS, PAPER
 
 import pmke
 from pmke.planners import PLANNERS
+
+from helpers import ARMS, PAPER
 
 CONFIGS = sorted(ARMS.glob("*.yaml")) + sorted(PAPER.glob("*.yaml"))
 
@@ -44,7 +45,7 @@ def test_arm_configs_cover_panda_ur5_kinova_in_xyz_and_pose():
 def test_ur5_pose_has_no_redundancy_and_pmke_is_refused():
     cfg = pmke.load_config(ARMS / "ur5_pose_line.yaml")
     assert "no redundancy" in PLANNERS["pmke"].supports(cfg.robot)
-    from pmke.compare import format_table, run_compare
+    from pmke.studies.compare import format_table, run_compare
 
     table = run_compare([ARMS / "ur5_pose_line.yaml"], ["lsv", "pmke"], progress=None)
     assert "skipped" in table["rows"][0]["planners"]["pmke"]

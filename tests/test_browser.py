@@ -14,42 +14,24 @@ from __future__ import annotations
 import html
 import json
 import re
-import shutil
-import subprocess
-import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 import pytest
-from matplotlib.image import imread
-from test_viz import BUDGETS, PLANNERS, three_planner_folders
 
-from viz.replay import FOV, build_replay
-from viz.runs import load_runs
-from viz.scene import arm_geometry, skeleton
-from viz.style import DEFAULT_GHOSTS
+from pmke_viz.replay import FOV, build_replay
+from pmke_viz.runs import load_runs
+from pmke_viz.scene import arm_geometry, skeleton
+from pmke_viz.style import DEFAULT_GHOSTS
 
-CHROMIUM = shutil.which("chromium") or ("/usr/bin/chromium" if Path("/usr/bin/chromium").is_file() else None)
-WIDTH, HEIGHT = 900, 600
+from helpers import BUDGETS, CHROMIUM, HEIGHT, PLANNERS, WIDTH, chromium, three_planner_folders
+
 DRAW_TIME = 30.0  # s: the longest a three-planner page may take to open and draw
 
 pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed (apt-get install chromium)")
 
 
-def chromium(page: Path, png: Path) -> tuple[np.ndarray, str]:
-    """Render ``page`` offline in headless Chromium: the screenshot (H x W x RGB, 0..1) and the final DOM."""
-    with tempfile.TemporaryDirectory() as profile:
-        cmd = [CHROMIUM, "--headless", "--no-sandbox", "--disable-background-networking",
-               "--disable-component-update", "--disable-sync", "--no-first-run", "--disable-gpu",
-               "--enable-unsafe-swiftshader",  # software WebGL, allowed explicitly
-               "--proxy-server=127.0.0.1:9",  # a dead port: any network fetch fails
-               f"--user-data-dir={profile}", "--hide-scrollbars", f"--window-size={WIDTH},{HEIGHT}",
-               "--virtual-time-budget=3000",  # let the embedded commands decode and the scene draw
-               f"--screenshot={png}", "--dump-dom", page.as_uri()]
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
-    assert png.is_file(), proc.stderr[-2000:]
-    return imread(png)[..., :3], proc.stdout
 
 
 def screenshot(page: Path, png: Path) -> np.ndarray:
@@ -229,8 +211,8 @@ OBSTACLE_PROBE = """<script>
 def test_the_post_stands_at_its_pose_and_a_blind_run_shows_its_contact_red(tmp_path):
     from test_viz_scene import sim4_disc_folders
 
-    from viz.obstacles import HIT_OBSTACLE_COLOR, OBSTACLE_COLOR, bound_points, scene_of
-    from viz.scene import HIT_COLOR
+    from pmke_viz.obstacles import HIT_OBSTACLE_COLOR, OBSTACLE_COLOR, bound_points, scene_of
+    from pmke_viz.scene import HIT_COLOR
 
     folders = sim4_disc_folders(tmp_path)
     # Paused at t = 0, no ghosts: the arms stand clear of the posts.

@@ -13,12 +13,12 @@ import re
 
 import numpy as np
 import pytest
-from conftest import ROOT
-from test_browser import CHROMIUM, chromium
 
 import pmke
-from viz.replay import build_replay
-from viz.runs import evenly_spaced, load_runs
+from pmke_viz.replay import build_replay
+from pmke_viz.runs import evenly_spaced, load_runs
+
+from helpers import CHROMIUM, ROOT, chromium
 
 pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed (apt-get install chromium)")
 

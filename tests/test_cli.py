@@ -6,9 +6,10 @@ import json
 
 import numpy as np
 import pytest
-from conftest import ARMS, PAPER
 
 import pmke
+
+from helpers import ARMS, PAPER
 
 
 def test_run_writes_result_json_and_motion_npz(tmp_path, result, cli):
@@ -46,7 +47,7 @@ def test_compare_writes_the_table(tmp_path, cli):
 
 
 def test_python_compare_mirrors_the_command(result):
-    from pmke.compare import format_table, run_compare
+    from pmke.studies.compare import format_table, run_compare
 
     table = run_compare([PAPER / "sim1.yaml"], ["lsv", "pmke"], progress=None)
     assert table["rows"][0]["planners"]["pmke"]["kinetic_energy_integral"] == pytest.approx(
@@ -68,7 +69,7 @@ def test_inspect_prints_joints_and_redundancy(cli):
 
 
 def test_bench_reports_ratios():
-    from pmke.bench import bench, format_bench
+    from pmke.studies.bench import bench, format_bench
 
     b = bench(PAPER / "sim1.yaml", repeat=1)
     assert b["updates"] == {"pmke_paper": 17, "pmke": 20} and b["over_lsv"]["pmke"] > 0

@@ -10,11 +10,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import yaml
-from conftest import PAPER, URDF, sim1_raw
 
 import pmke
-from pmke.collision import clearance
-from pmke.motion import Motion
+from pmke.model.collision import clearance
+from pmke.planners.motion import Motion
+
+from helpers import PAPER, URDF, sim1_raw
 
 
 def test_a_sphere_beside_link_1_is_at_its_closed_form_distance():

@@ -5,9 +5,10 @@ from __future__ import annotations
 from functools import cache
 
 import pytest
-from conftest import ROOT
 
 import pmke
+
+from helpers import ROOT
 
 COSTS_DIR = ROOT / "configs" / "costs"
 CONFIGS = sorted(p.stem for p in COSTS_DIR.glob("*.yaml"))

@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import ROOT
 
 import pmke
-from viz.costplots import _running, _torques_and_power, chosen_cost, cost_figures
-from viz.plots import make_figures
-from viz.runs import runs_from_results
+from pmke_viz.costplots import _running, _torques_and_power, chosen_cost, cost_figures
+from pmke_viz.plots import make_figures
+from pmke_viz.runs import runs_from_results
+
+from helpers import ROOT
 
 COSTS_DIR = ROOT / "configs" / "costs"
 

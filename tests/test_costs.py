@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import URDF, on_a_free_base
 
 import pmke
 from pmke.costs import COSTS, stage, stage_derivatives, stage_derivatives_rows
+
+from helpers import URDF, on_a_free_base
 
 ROBOTS = [(str(URDF), "xy"), ("panda", "xyz"), ("ur5", "pose")]
 RATES = [name for name, c in COSTS.items() if c.coupling == 2]  # rates of (q, v); torque costs: test_torque.py

@@ -6,9 +6,9 @@ import re
 import subprocess
 import sys
 
-from conftest import PAPER, ROOT, URDF
+from pmke.io.report import number, run_summary
 
-from pmke.report import number, run_summary
+from helpers import PAPER, ROOT, URDF
 
 
 def test_negative_zero_and_slow_speeds_read_as_they_are(result):

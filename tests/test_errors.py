@@ -7,7 +7,8 @@ from pathlib import Path
 
 import pytest
 import yaml
-from conftest import PAPER, URDF
+
+from helpers import PAPER, URDF
 
 BASE = yaml.safe_load((PAPER / "sim1.yaml").read_text())
 BASE["robot"]["urdf"] = str(URDF)
@@ -174,7 +175,7 @@ def test_unreachable_time_is_the_first_sample_beyond_reach():
     """Independent oracle: the timing law and the arm's summed link lengths."""
     import numpy as np
 
-    from pmke.timing import abscissa
+    from pmke.paths.timing import abscissa
 
     reach = 0.176 + 0.176 + 0.1375
     start, u = np.array([0.467828, -0.000413]), np.array([-0.92388, -0.38268]) / np.hypot(0.92388, 0.38268)

@@ -8,9 +8,10 @@ import xml.etree.ElementTree as ET
 
 import numpy as np
 import pytest
-from conftest import URDF
 
 import pmke
+
+from helpers import URDF
 
 
 @pytest.fixture

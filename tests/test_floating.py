@@ -3,19 +3,17 @@ finite differences, Pinocchio's centroidal momentum and centre of mass, and the 
 
 from __future__ import annotations
 
-from functools import cache
-
 import numpy as np
 import pinocchio as pin
 import pytest
 import yaml
-from conftest import ROOT
 
 import pmke
-from pmke.basesection import free_base
-from pmke.floating import BaseSpec, FloatingArm
+from pmke.config.base_section import free_base
+from pmke.model.floating import BaseSpec, FloatingArm
 
-SPACE = ROOT / "configs" / "space"
+from helpers import CONFIGS, ROOT, SPACE, space_config, space_plan
+
 M0, I0, M1, M2, L1, L2, C1, C2, J1, J2 = 4.0, 0.09, 1.2, 0.8, 0.5, 0.4, 0.22, 0.17, 0.03, 0.012
 TWO_LINK = f"""<robot name="two_link">
   <link name="base"/>
@@ -103,7 +101,7 @@ def test_base_yaw_along_a_motion_is_the_integral_of_the_closed_form(tmp_path):
 
 @pytest.mark.parametrize("name", ["space3dof", "panda"])
 def test_generalized_jacobian_is_the_derivative_of_the_integrated_end_effector(name):
-    cfg = _config("sim1_free" if name == "space3dof" else "panda_free")
+    cfg = space_config("sim1_free" if name == "space3dof" else "panda_free")
     robot, q = cfg.robot, cfg.q_init
     robot.start(q)
     eps = 1e-6
@@ -111,17 +109,10 @@ def test_generalized_jacobian_is_the_derivative_of_the_integrated_end_effector(n
     np.testing.assert_allclose(robot.jacobian(q), fd, atol=1e-8)
 
 
-@cache
-def _config(name: str) -> pmke.Config:
-    return pmke.load_config(SPACE / f"{name}.yaml")
 
 
-@cache
-def _plan(name: str, planner: str) -> pmke.Result:
-    return pmke.plan(_config(name), planner)
 
 
-CONFIGS = sorted(p.stem for p in SPACE.glob("*.yaml"))
 FREE_PLANNERS = ("lsv", "wpinv", "pmke")
 
 
@@ -145,9 +136,9 @@ def _free_run(tmp_path, edit, name: str = "sim1_free"):
 @pytest.mark.parametrize("name", CONFIGS)
 @pytest.mark.parametrize("planner", FREE_PLANNERS)
 def test_momentum_is_conserved_and_the_centre_of_mass_stays(name, planner):
-    r = _plan(name, planner)
+    r = space_plan(name, planner)
     assert r.ok, r.status_reason
-    robot, m = _config(name).robot, r.motion
+    robot, m = space_config(name).robot, r.motion
     # the planner's base twist G(q) qd against Pinocchio's centroidal momentum, at every sample
     assert r.metrics["base"]["max_momentum_deviation"] < 1e-9
     # and the base's integrated poses, differenced over each step: up to ~1e-4 at the steps leaving and
@@ -165,15 +156,15 @@ def test_momentum_is_conserved_and_the_centre_of_mass_stays(name, planner):
 
 @pytest.mark.parametrize("name", CONFIGS)
 def test_pmke_spends_less_than_lsv_on_a_free_base(name):
-    assert _plan(name, "pmke").ok, _plan(name, "pmke").status_reason
-    cost = _config(name).settings("pmke").cost  # the run's own cost: kinetic energy, or the torques
-    spent = {p: _plan(name, p).metrics["costs"][cost] for p in ("pmke", "lsv")}
+    assert space_plan(name, "pmke").ok, space_plan(name, "pmke").status_reason
+    cost = space_config(name).settings("pmke").cost  # the run's own cost: kinetic energy, or the torques
+    spent = {p: space_plan(name, p).metrics["costs"][cost] for p in ("pmke", "lsv")}
     assert spent["pmke"] < spent["lsv"]
 
 
 @pytest.mark.parametrize("planner", FREE_PLANNERS)
 def test_a_base_a_billion_times_heavier_is_a_fixed_base(planner):
-    cfg = _config("sim1_free")
+    cfg = space_config("sim1_free")
     fixed = pmke.plan(pmke.load_config(ROOT / "configs" / "paper" / "sim1.yaml"), planner)
     spec = cfg.robot.base_spec
     heavy = FloatingArm(cfg.robot.arm, BaseSpec(spec.kind, spec.mass * 1e9, spec.inertia * 1e9, spec.com, spec.size,
@@ -185,14 +176,14 @@ def test_a_base_a_billion_times_heavier_is_a_fixed_base(planner):
 
 
 def test_base_rate_cost_is_the_base_yaw_rate_squared():
-    r = _plan("sim1_free", "lsv")
+    r = space_plan("sim1_free", "lsv")
     yaw = np.unwrap(np.arctan2(r.motion.base[:, 3], r.motion.base[:, 2]))
     rate = np.diff(yaw) / r.motion.dt
     assert r.metrics["costs"]["base_rate"] == pytest.approx(0.5 * np.sum(rate**2) * r.motion.dt, rel=2e-3)
 
 
 def test_weighing_the_base_rate_turns_the_base_less():
-    cfg = _config("sim1_free")
+    cfg = space_config("sim1_free")
     plain = pmke.plan(cfg, "wpinv")
     raw = {"name": "wpinv", "dt": cfg.dt, "wpinv": {"cost": "kinetic_energy + 1 * base_rate"}}
     traded = pmke.plan(cfg.with_planner(raw), "wpinv")
@@ -205,7 +196,7 @@ def test_fixed_mount_force_is_newtons_law_for_the_arms_centre_of_mass():
     """F = m_arm (c'' - g): the mount's force from RNEA against the arm's centre of mass, differenced."""
     cfg = pmke.load_config(ROOT / "configs" / "arms" / "panda_line.yaml")
     r = pmke.plan(cfg, "lsv")
-    from pmke.basemetrics import mount_wrenches
+    from pmke.evaluate.reactions import mount_wrenches
 
     w = mount_wrenches(cfg.robot, r.motion)
     model, data = cfg.robot.model, cfg.robot.model.createData()
@@ -263,9 +254,9 @@ def test_gravity_with_a_free_base_is_one_line(tmp_path, cli, one_line_error):
 def test_window_jacobian_is_exact_far_from_a_turned_anchor():
     """A PMKE window's samples lie far from the anchor, with the base turned by the motion so far:
     there too the Jacobian is the derivative of the end effector's integrated position."""
-    cfg = _config("sim4_free")
+    cfg = space_config("sim4_free")
     robot = cfg.robot
-    motion = _plan("sim4_free", "lsv").motion
+    motion = space_plan("sim4_free", "lsv").motion
     k = len(motion.q) // 2
     robot.start(motion.q[k], motion.base[k])  # the base as the motion turned it (0.3 rad here)
     assert abs(np.arctan2(motion.base[k, 3], motion.base[k, 2])) > 0.1
@@ -278,7 +269,7 @@ def test_window_jacobian_is_exact_far_from_a_turned_anchor():
 
 @pytest.mark.parametrize("name", CONFIGS)
 def test_base_orientation_stays_a_unit_rotation(name):
-    base = _plan(name, "lsv").motion.base
+    base = space_plan(name, "lsv").motion.base
     rot = base[:, 2:4] if base.shape[1] == 4 else base[:, 3:7]
     np.testing.assert_allclose(np.linalg.norm(rot, axis=1), 1.0, atol=1e-12)
 
@@ -307,7 +298,7 @@ def test_a_root_link_base_echo_reloads_to_the_same_base():
 def test_mount_reactions_follow_the_robots_gravity():
     cfg = pmke.load_config(ROOT / "configs" / "arms" / "panda_line.yaml")
     r = pmke.plan(cfg, "lsv")
-    from pmke.basemetrics import reaction_summary
+    from pmke.evaluate.reactions import reaction_summary
 
     on_earth = reaction_summary(cfg.robot, r.motion)["peak_force"]
     cfg.robot.set_gravity(np.zeros(3))
@@ -344,13 +335,13 @@ def test_a_planar_base_needs_a_planar_arm(tmp_path, cli, one_line_error):
 
 
 def test_kinematics_after_a_plan_see_the_base_where_it_began():
-    cfg = _config("sim1_free")
+    cfg = space_config("sim1_free")
     pmke.plan(cfg, "lsv")
     np.testing.assert_allclose(cfg.robot.forward(cfg.q_init), cfg.path.sample(np.array([0.0]))[0][0], atol=1e-12)
 
 
 def test_export_writes_the_free_base_pose(tmp_path):
-    r = _plan("sim3_free", "lsv")
+    r = space_plan("sim3_free", "lsv")
     folder = r.save(tmp_path / "lsv")
     csv = pmke.export(folder, "csv")
     header = csv.read_text().splitlines()[0].split(",")

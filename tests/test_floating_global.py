@@ -7,19 +7,19 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import ROOT
-from test_floating import CONFIGS, SPACE, _config, _plan
 
 import pmke
-from pmke.floating import BaseSpec, FloatingArm
-from pmke.planners.floatpath import FloatingPathProblem
+from pmke.model.floating import BaseSpec, FloatingArm
+from pmke.planners.wholepath.floatpath import FloatingPathProblem
+
+from helpers import CONFIGS, ROOT, SPACE, space_config, space_plan
 
 LOCAL = ("lsv", "wpinv", "pmke")
 
 
 @pytest.mark.parametrize("name", ["sim3_free", "panda_free"])
 def test_base_map_jacobians_are_the_derivatives_of_the_base_map(name):
-    robot, q0 = _config(name).robot, _config(name).q_init
+    robot, q0 = space_config(name).robot, space_config(name).q_init
     robot.start(q0)
     rng = np.random.default_rng(1)
     qa = q0 + 0.1 * rng.normal(size=robot.nv)
@@ -42,22 +42,22 @@ def test_base_map_jacobians_are_the_derivatives_of_the_base_map(name):
 
 @pytest.mark.parametrize("name", CONFIGS)
 def test_global_on_a_free_base_conserves_momentum_and_is_at_or_below_every_planner(name):
-    g = _plan(name, "global")
+    g = space_plan(name, "global")
     assert g.ok, g.status_reason
-    cfg = _config(name)  # after the plan, kinematics see the base where it began
+    cfg = space_config(name)  # after the plan, kinematics see the base where it began
     np.testing.assert_allclose(cfg.robot.forward(cfg.q_init), cfg.path.sample(np.array([0.0]))[0][0], atol=1e-12)
     assert g.metrics["base"]["max_momentum_deviation"] < 1e-9
     assert g.metrics["base"]["max_momentum_deviation_integrated"] < 1e-3
-    robot, m = _config(name).robot, g.motion
+    robot, m = space_config(name).robot, g.motion
     data = robot.fmodel.createData()
     com = np.array([pin.centerOfMass(robot.fmodel, data, robot.full(b, q)) for b, q in zip(m.base, m.q,
                                                                                             strict=True)])
     k = 2 if robot.base_spec.kind == "planar" else 3
     np.testing.assert_allclose(com[:, :k], np.broadcast_to(com[0, :k], com[:, :k].shape), rtol=0, atol=1e-12)
     assert g.metrics["max_tracking_error"] < 1e-6  # on the inertial path
-    cost = _config(name).settings("global").cost  # the run's own cost: kinetic energy, or the torques
+    cost = space_config(name).settings("global").cost  # the run's own cost: kinetic energy, or the torques
     for planner in LOCAL:
-        other = _plan(name, planner)
+        other = space_plan(name, planner)
         assert other.ok, other.status_reason
         assert g.metrics["costs"][cost] <= other.metrics["costs"][cost], planner
 
@@ -65,7 +65,7 @@ def test_global_on_a_free_base_conserves_momentum_and_is_at_or_below_every_plann
 def test_global_optimum_on_a_free_base_is_not_lowered_by_feasible_perturbations():
     """Smooth joint bumps in mid-motion, put back on the path with the base integrated along them: none is
     cheaper than GLOBAL's motion (a constrained local minimum)."""
-    cfg, g = _config("sim1_free"), _plan("sim1_free", "global")
+    cfg, g = space_config("sim1_free"), space_plan("sim1_free", "global")
     m = g.motion
     robot = cfg.robot
     robot.start(cfg.q_init)
@@ -86,7 +86,7 @@ def test_global_optimum_on_a_free_base_is_not_lowered_by_feasible_perturbations(
 
 
 def test_global_on_a_base_a_billion_times_heavier_is_global_on_a_fixed_base():
-    cfg = _config("sim1_free")
+    cfg = space_config("sim1_free")
     fixed = pmke.plan(pmke.load_config(ROOT / "configs" / "paper" / "sim1.yaml"), "global")
     spec = cfg.robot.base_spec
     heavy = FloatingArm(cfg.robot.arm, BaseSpec(spec.kind, spec.mass * 1e9, spec.inertia * 1e9, spec.com, spec.size,
@@ -110,7 +110,7 @@ def test_multipliers_survive_an_exactly_singular_constraint_jacobian():
     other rows exactly (against numpy's lstsq)."""
     from scipy import sparse
 
-    from pmke.planners.floatpath import _least_squares_multipliers
+    from pmke.planners.wholepath.floatpath import _least_squares_multipliers
 
     A = np.array([[1.0, 2.0, 0.0], [0.0, 0.0, 0.0], [0.0, 1.0, 3.0]])
     g = np.array([0.3, -1.0, 2.0])
@@ -122,8 +122,8 @@ def test_multipliers_survive_an_exactly_singular_constraint_jacobian():
 
 def _coarse_lsv_problem(name: str, every: int = 10) -> tuple[FloatingPathProblem, np.ndarray]:
     """GLOBAL's problem on every ``every``-th sample of LSV's motion, and that motion put on it."""
-    cfg = _config(name)
-    robot, lsv = cfg.robot, _plan(name, "lsv")
+    cfg = space_config(name)
+    robot, lsv = cfg.robot, space_plan(name, "lsv")
     Q, x_ref = lsv.motion.q[::every], lsv.motion.x_ref[::every]
     robot.start(cfg.q_init)
     P = FloatingPathProblem(robot, x_ref, np.full(len(Q) - 1, every * cfg.dt), "kinetic_energy", robot.b_anchor)

@@ -7,9 +7,10 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import ROOT
 
 import pmke
+
+from helpers import ROOT
 
 SPACE = ROOT / "configs" / "space"
 

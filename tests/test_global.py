@@ -6,9 +6,10 @@ import time
 
 import numpy as np
 import pytest
-from conftest import URDF
 
 import pmke
+
+from helpers import URDF
 
 # paper Table 5, global optimum / LSV
 PAPER_RATIO = {"sim1": 0.678, "sim2": 0.721, "sim3": 0.281, "sim4": 0.586}

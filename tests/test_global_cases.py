@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import URDF
 
 import pmke
+
+from helpers import URDF
 
 
 def _energies(name, result):
@@ -79,7 +80,7 @@ def _planar_ik(x, phis):
 
 
 def _brute_force(cfg, n_phi=960):
-    """Exact DP over the problem's own IK samples: 2 n_phi IK solutions per sample, cost as in pmke.metrics."""
+    """Exact DP over the problem's own IK samples: 2 n_phi IK solutions per sample, cost as in pmke.evaluate.metrics."""
     robot, dt = cfg.robot, cfg.dt
     t = np.arange(int(round(cfg.path.duration / dt)) + 1) * dt
     x_ref = cfg.path.sample(t)[0]

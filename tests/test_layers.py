@@ -7,30 +7,33 @@ sees what a newcomer reading the code would see. The layers are docs/architectur
 from __future__ import annotations
 
 import ast
+from functools import cache
 from pathlib import Path
 
-from conftest import ROOT
+from helpers import ROOT
 
-# Lowest first. A module may import its own layer and the layers below it.
+# Lowest first: a folder (a package) is a layer, and a module may import its own layer and the layers
+# below it. Only the public API and the named errors sit at the package's root.
 LAYERS = [
-    ["pmke.exceptions", "pmke.timing", "pmke.spline", "pmke.output", "pmke.schema", "pmke.yamlio"],
-    ["pmke.registry", "pmke.model", "pmke.urdf", "pmke.motors"],
-    ["pmke.robot", "pmke.floating", "pmke.collision", "pmke.paths", "pmke.samples", "pmke.pathfiles", "pmke.costs",
-     "pmke.motion", "pmke.validate"],
-    ["pmke.planners"],  # the package and every planner module in it
-    ["pmke.metrics", "pmke.basemetrics", "pmke.reach", "pmke.result"],
-    ["pmke.config", "pmke.basesection", "pmke.scenesection"],
-    ["pmke.api", "pmke.report", "pmke.bench", "pmke.export"],
-    ["pmke.compare", "pmke.sweep"],  # many runs: a comparison, or a sweep on Dask
+    ["pmke.exceptions", "pmke.compat"],  # named errors; the old module paths (imported by name, not by ast)
+    ["pmke.model"],  # the model interface, the fixed arm, the free base, collision geometry, registry, motors
+    ["pmke.paths", "pmke.costs"],  # end-effector paths; stage costs
+    ["pmke.planners"],  # settings, the IK step, LSV, WPINV; predictive/ (PMKE), wholepath/ (GLOBAL)
+    ["pmke.evaluate"],  # metrics, the verdict on a motion, the reach checks
+    ["pmke.config"],  # run files onto model, path and settings
+    ["pmke.io"],  # result folders, reports, trajectories out
+    ["pmke.api"],  # pmke.plan
+    ["pmke.studies", "pmke.sweep"],  # many runs: Table 5, the benchmark; sweeps on Dask
     ["pmke"],  # the package's public API
-    ["viz"],  # reads results; never imported by the planning core
-    # the command line composes planning and artifacts
-    ["pmke.cli", "pmke.cli_sweep", "pmke.cliargs", "pmke.__main__", "viz.cli"],
+    ["pmke_viz"],  # reads results; never imported by the planning core
+    ["pmke.cli", "pmke.__main__"],  # the command line composes planning and artifacts
 ]
+ROOT_MODULES = {"pmke", "pmke.__main__", "pmke.api", "pmke.exceptions", "pmke.compat"}
 
 
 def _module_name(path: Path) -> str:
     parts = list(path.relative_to(ROOT).with_suffix("").parts)
+    parts[0] = "pmke_viz" if parts[0] == "viz" else parts[0]  # the viz/ folder installs as pmke_viz
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
@@ -52,6 +55,7 @@ def _imports(path: Path, modules: set[str]) -> set[str]:
     return found & modules - {name}
 
 
+@cache
 def _graph() -> dict[str, set[str]]:
     files = sorted((ROOT / "pmke").rglob("*.py")) + sorted((ROOT / "viz").rglob("*.py"))
     modules = {_module_name(f): f for f in files}
@@ -93,5 +97,14 @@ def test_no_module_imports_a_higher_layer():
 
 
 def test_the_planning_core_never_imports_viz():
-    core = [m for m in _graph() if m.startswith("pmke") and _layer(m) < _layer("viz")]
-    assert core and not [m for m in core if any(n.startswith("viz") for n in _graph()[m])]
+    core = [m for m in _graph() if m.startswith("pmke.") and _layer(m) < _layer("pmke_viz")]
+    assert core and not [m for m in core if any(n.startswith("pmke_viz") for n in _graph()[m])]
+
+
+def test_every_module_sits_in_a_layer_folder():
+    """The folders show the layers: past the root's few modules, every module is in a layer's package."""
+    folders = {n for names in LAYERS for n in names} - ROOT_MODULES
+    loose = [m for m in _graph() if m not in ROOT_MODULES and m not in folders
+             and not any(m.startswith(f + ".") for f in folders)]
+    assert not loose, f"modules outside the layer folders: {loose}"
+

@@ -7,46 +7,7 @@ import pytest
 
 import pmke
 
-MASS = np.array([0.615, 0.615, 0.307])
-LENGTH = np.array([0.176, 0.176, 0.1375])
-IZZ = np.array([0.001811, 0.003173, 0.002103])
-COM = np.array([0.0950, 0.0717, 0.0526])
-
-
-def _angles(q):
-    return np.cumsum(q)
-
-
-def analytic_fk(q):
-    a = _angles(q)
-    return np.array([np.sum(LENGTH * np.cos(a)), np.sum(LENGTH * np.sin(a))])
-
-
-def analytic_jacobian(q):
-    a = _angles(q)
-    J = np.zeros((2, 3))
-    for j in range(3):
-        J[0, j] = -np.sum(LENGTH[j:] * np.sin(a[j:]))
-        J[1, j] = np.sum(LENGTH[j:] * np.cos(a[j:]))
-    return J
-
-
-def analytic_mass(q):
-    """M = sum_i m_i Jc_i^T Jc_i + Izz_i Jw_i^T Jw_i, CoM Jacobians by hand."""
-    a = _angles(q)
-    M = np.zeros((3, 3))
-    for i in range(3):
-        Jc = np.zeros((2, 3))
-        for j in range(i + 1):
-            # point c_i on link i, moved by joint j: the links j..i-1 in full plus c_i
-            lengths = np.concatenate([LENGTH[j:i], [COM[i]]])
-            angles = a[j : i + 1]
-            Jc[0, j] = -np.sum(lengths * np.sin(angles))
-            Jc[1, j] = np.sum(lengths * np.cos(angles))
-        Jw = np.zeros(3)
-        Jw[: i + 1] = 1.0
-        M += MASS[i] * Jc.T @ Jc + IZZ[i] * np.outer(Jw, Jw)
-    return M
+from helpers import analytic_fk, analytic_jacobian, analytic_mass
 
 
 @pytest.fixture

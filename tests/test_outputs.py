@@ -10,10 +10,11 @@ import sys
 import time
 
 import pytest
-from conftest import PAPER, ROOT, URDF
 
-import pmke.output
-from pmke.planners.global_opt import GlobalOptimum
+import pmke.io.staging
+from pmke.planners.wholepath.planner import GlobalOptimum
+
+from helpers import PAPER, ROOT, URDF
 
 SIM1 = (PAPER / "sim1.yaml").read_text().replace("../../robots/space3dof.urdf", str(URDF))
 
@@ -56,7 +57,7 @@ def test_a_missing_mesh_costs_the_replay_only(tmp_path, cli):
 def test_a_merge_that_fails_midway_keeps_the_old_index(tmp_path, cli, monkeypatch):
     out = tmp_path / "cmp"
     assert cli("compare", str(PAPER / "sim1.yaml"), "--planners", "lsv", "--out", str(out)).returncode == 0
-    old = {name: (out / name).read_bytes() for name in pmke.output.LAST}
+    old = {name: (out / name).read_bytes() for name in pmke.io.staging.LAST}
     real = os.replace
 
     def failing(src, dst):
@@ -64,18 +65,18 @@ def test_a_merge_that_fails_midway_keeps_the_old_index(tmp_path, cli, monkeypatc
             raise OSError(28, "No space left on device")
         real(src, dst)
 
-    monkeypatch.setattr(pmke.output.os, "replace", failing)
+    monkeypatch.setattr(pmke.io.staging.os, "replace", failing)
     proc = cli("compare", str(PAPER / "sim1.yaml"), "--planners", "lsv,wpinv", "--out", str(out))
     assert proc.returncode == 2 and "No space left" in proc.stderr
-    assert {name: (out / name).read_bytes() for name in pmke.output.LAST} == old  # no link to a missing result
+    assert {name: (out / name).read_bytes() for name in pmke.io.staging.LAST} == old  # no link to a missing result
     assert not [p for p in tmp_path.iterdir() if p.name.startswith(".")]
 
 
 def test_sigterm_while_writing_removes_the_staging_folder(tmp_path):
     dest = tmp_path / "out"
     code = (
-        "import sys, time\nfrom pathlib import Path\nfrom pmke.cli import handle_sigterm, Terminated\n"
-        "from pmke.output import staged\nhandle_sigterm()\ntry:\n"
+        "import sys, time\nfrom pathlib import Path\nfrom pmke.cli.main import handle_sigterm, Terminated\n"
+        "from pmke.io.staging import staged\nhandle_sigterm()\ntry:\n"
         f"    with staged(Path({str(dest)!r})) as tmp:\n"
         "        (tmp / 'half.json').write_text('{')\n        print('ready', flush=True)\n        time.sleep(60)\n"
         "except Terminated:\n    sys.exit(143)\n"

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pmke.paths import Circle, Line, TimedPath, Waypoints
-from pmke.timing import abscissa
+from pmke.paths.curves import Circle, Line, TimedPath, Waypoints
+from pmke.paths.timing import abscissa
 
 T, L = 10.0, 0.7
 

@@ -9,11 +9,12 @@ import math
 
 import numpy as np
 import yaml
-from conftest import URDF
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import pmke
+
+from helpers import URDF
 
 BOUNDED = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
 

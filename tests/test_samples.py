@@ -8,9 +8,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import yaml
-from conftest import ARMS, PAPER, URDF
 
 import pmke
+
+from helpers import ARMS, PAPER, URDF
 
 SIM1 = yaml.safe_load((PAPER / "sim1.yaml").read_text())
 SIM1["robot"]["urdf"] = str(URDF)

@@ -11,11 +11,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import yaml
-from conftest import ROOT, URDF, sim1_raw
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import pmke
+
+from helpers import ROOT, URDF, sim1_raw
 
 SCENES = ROOT / "configs" / "scenes"
 BALL = {"name": "ball", "shape": "sphere", "radius": 0.02, "xyz": [0.0, 0.3, 0.0]}

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pmke.spline import fit_prediction_spline
+from pmke.planners.predictive.spline import fit_prediction_spline
 
 
 @pytest.mark.parametrize("h", [1, 2, 3, 4, 6])

@@ -6,13 +6,14 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import URDF
 
 import pmke
 from pmke.costs import get_cost
-from pmke.planners.splinecost import spline_terms
-from pmke.planners.window import WindowProblem
-from pmke.spline import fit_prediction_spline
+from pmke.planners.predictive.spline import fit_prediction_spline
+from pmke.planners.predictive.splinecost import spline_terms
+from pmke.planners.predictive.window import WindowProblem
+
+from helpers import URDF
 
 
 def _window(source: str, seed: int, gravity: bool):

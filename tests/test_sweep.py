@@ -17,11 +17,12 @@ from pathlib import Path
 import pandas as pd
 import pytest
 import yaml
-from conftest import ROOT
 
 import pmke
 from pmke.sweep import load_sweep, run_sweep, sweep_from_dict
 from pmke.sweep.tune import tune
+
+from helpers import ROOT, with_ctrl_c
 
 PAPER = ROOT / "configs" / "paper"
 
@@ -136,7 +137,8 @@ def test_interrupt_then_resume_runs_each_task_once(tmp_path):
             "grid": {"planner.pmke.prediction_step": [0.5, 1.0], "planner.pmke.update_interval": [0.5, 1.0, 2.0]}}
     sweep, out = _sweep(tmp_path, body), tmp_path / "out"
     cmd = [sys.executable, "-m", "pmke", "sweep", str(sweep), "--out", str(out), "--workers", "1"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+                            preexec_fn=with_ctrl_c)
     deadline = time.monotonic() + 120
     while not list((out / "results.parquet").glob("part-*.parquet")) and time.monotonic() < deadline:
         time.sleep(0.1)
@@ -208,7 +210,7 @@ def test_an_address_that_is_no_scheduler_is_one_line_and_nothing_is_written(tmp_
 
 def test_list_keys_and_uniform_durations_sweep_and_summarise(tmp_path, cluster):
     from pmke.sweep.summary import write_summary
-    from viz.sweepplots import write_sweep_figures
+    from pmke_viz.sweepplots import write_sweep_figures
 
     q0 = [0.0, 0.327, -0.754]
     body = {"configs": [str(PAPER / "sim1.yaml")], "planners": ["lsv"],

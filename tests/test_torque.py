@@ -5,18 +5,18 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import URDF
-from test_model import COM, LENGTH, MASS, _angles, analytic_mass
 
 import pmke
 from pmke.costs import COSTS, sample_integral, sample_terms
 from pmke.costs.dynamic import sample_motion
 
+from helpers import COM, LENGTH, MASS, URDF, absolute_angles, analytic_mass
+
 G = 9.81
 
 
 def _com_jacobian(q, i):
-    a = _angles(q)
+    a = absolute_angles(q)
     Jc = np.zeros((2, 3))
     for j in range(i + 1):
         lengths = np.concatenate([LENGTH[j:i], [COM[i]]])
@@ -116,7 +116,7 @@ def test_torque_gauss_newton_blocks_are_twice_jt_w_j():
 
 
 def _motors(robot, **kw):
-    from pmke.motors import motors_from_section
+    from pmke.model.motors import motors_from_section
 
     return motors_from_section(kw, [j.name for j in robot.joints])
 

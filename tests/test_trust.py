@@ -7,9 +7,10 @@ import json
 import numpy as np
 import pytest
 import yaml
-from conftest import PAPER, URDF
 
 import pmke
+
+from helpers import PAPER, URDF
 
 STRETCH = {"robot": {"name": "panda", "task": "xyz", "q_init": [0, -0.785398, 0, -2.35619, 0, 1.5707, 0.785398]},
            "path": {"type": "waypoints", "relative": True, "points": [[0.537, 0, 0.2693], [0, 0, 0]],
@@ -204,9 +205,9 @@ def test_inspect_names_the_limits_of_a_prismatic_joint_and_the_urdf_robot_name(t
 
 
 def test_plots_and_replay_say_a_motion_is_not_valid(result, tmp_path):
-    from viz.plots import make_figures
-    from viz.replay import build_replay
-    from viz.runs import load_runs
+    from pmke_viz.plots import make_figures
+    from pmke_viz.replay import build_replay
+    from pmke_viz.runs import load_runs
 
     folders = [result("sim3", p).save(tmp_path / p) for p in ("pmke", "lsv")]
     runs = load_runs(folders)
@@ -219,7 +220,7 @@ def test_plots_and_replay_say_a_motion_is_not_valid(result, tmp_path):
 
 
 def test_the_replay_draws_an_arm_with_mimic_joints_on_the_planner_s_model():
-    from viz.scene import arm_geometry
+    from pmke_viz.scene import arm_geometry
 
     robot = pmke.load_robot("panda", locked_joints=[])
     assert arm_geometry(robot).model.nq == robot.model.nq == 8  # the mimic finger has no coordinate of its own

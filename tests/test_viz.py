@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import os
 import re
 import shutil
 import signal
@@ -14,44 +13,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import ROOT
 
 import pmke
-from pmke.cli import main
-from pmke.compare import run_compare
-from pmke.registry import robots_dir
-from viz.page import page_commands, scene_payload
-from viz.plots import make_figures
-from viz.replay import build_replay
-from viz.report import write_compare_artifacts
-from viz.runs import load_runs
-from viz.scene import arm_geometry
-from viz.style import DEFAULT_GHOSTS
+from pmke.cli.main import main
+from pmke.studies.compare import run_compare
+from pmke_viz.page import page_commands, scene_payload
+from pmke_viz.plots import make_figures
+from pmke_viz.replay import build_replay
+from pmke_viz.report import write_compare_artifacts
+from pmke_viz.runs import load_runs
+from pmke_viz.scene import arm_geometry
+from pmke_viz.style import DEFAULT_GHOSTS
 
-PLANNERS = ("pmke", "lsv", "wpinv")
-# A KUKA iiwa: from the installed example-robot-data if it ships one (6.0.0 does not), else
-# from $PMKE_THIRD_PARTY_URDFS, a folder of URDFs nobody here wrote (CI points it at
-# pybullet_data, installed in a scratch venv; pybullet is not a dependency).
-_PYBULLET_IIWA = Path(os.environ.get("PMKE_THIRD_PARTY_URDFS", "/nonexistent")) / "kuka_iiwa" / "model.urdf"
-IIWA_URDF = next(iter([*sorted(robots_dir().glob("*iiwa*/**/*.urdf")),
-                       *([_PYBULLET_IIWA] if _PYBULLET_IIWA.is_file() else [])]), None)
-IIWA_LINE = {"robot": {"task": "xyz", "q_init": [0.0, 0.6, 0.0, -1.3, 0.0, 0.9, 0.0]},
-             "path": {"type": "line", "direction": [0.0, 1.0, -0.5], "length": 0.2, "duration": 10.0},
-             "planner": {"dt": 0.01}}
-# Three-planner pages (default ghosts and stride): the largest page size allowed, bytes (issue 15).
-BUDGETS = [pytest.param("panda_line", 8_000_000, id="panda"),
-           pytest.param("iiwa", 5_000_000, id="iiwa", marks=pytest.mark.skipif(
-               IIWA_URDF is None, reason="no KUKA iiwa: set PMKE_THIRD_PARTY_URDFS to pybullet_data")),
-           pytest.param("ur5_line", 5_000_000, id="ur5")]
-
-
-def three_planner_folders(config, arm: str, base: Path) -> list[Path]:
-    """Result folders of PMKE, LSV and WPINV on ``arm``: a shipped config's name, or ``iiwa``."""
-    if arm == "iiwa":
-        cfg = pmke.config_from_dict({**IIWA_LINE, "robot": {**IIWA_LINE["robot"], "urdf": str(IIWA_URDF)}})
-    else:
-        cfg = config(arm)
-    return [pmke.plan(cfg, p).save(base / p) for p in PLANNERS]
+from helpers import BUDGETS, PLANNERS, ROOT, three_planner_folders, with_ctrl_c
 
 
 @pytest.fixture(scope="session")
@@ -245,7 +219,7 @@ def test_heavy_ghost_meshes_are_decimated_to_the_budget_and_keep_their_shape(tmp
     """Three links, each a 20 480-triangle ball of radius 5 cm: the ghosts share GHOST_FACES among them."""
     import trimesh
 
-    from viz.scene import GHOST_FACES
+    from pmke_viz.scene import GHOST_FACES
 
     radius = 0.05
     trimesh.creation.icosphere(subdivisions=5, radius=radius).export(tmp_path / "ball.stl")
@@ -351,7 +325,8 @@ def test_replay_command_writes_the_page(folders, tmp_path, cli):
 def test_serve_prints_a_local_address_that_answers(folders):
     """A subprocess: the server runs until the command is interrupted, as a user would stop it."""
     proc = subprocess.Popen([sys.executable, "-m", "pmke", "replay", str(folders["sim1/pmke"]), "--serve"],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+                            preexec_fn=with_ctrl_c)
     try:
         url = None
         for line in proc.stdout:

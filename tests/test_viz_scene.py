@@ -12,16 +12,17 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
-from conftest import ROOT
 
 import pmke
-from pmke.yamlio import read_yaml
-from viz.obstacles import HIT_OBSTACLE_COLOR, OBSTACLE_COLOR, PLANE_SLAB
-from viz.page import page_commands
-from viz.plots import clearance_figure, make_figures, strobe_figure
-from viz.replay import build_replay
-from viz.runs import Run, evenly_spaced, load_runs
-from viz.scene import HIT_COLOR
+from pmke.config.yamlio import read_yaml
+from pmke_viz.obstacles import HIT_OBSTACLE_COLOR, OBSTACLE_COLOR, PLANE_SLAB
+from pmke_viz.page import page_commands
+from pmke_viz.plots import clearance_figure, make_figures, strobe_figure
+from pmke_viz.replay import build_replay
+from pmke_viz.runs import Run, evenly_spaced, load_runs
+from pmke_viz.scene import HIT_COLOR
+
+from helpers import ROOT
 
 SIM4_DISC = ROOT / "configs" / "scenes" / "sim4_disc.yaml"
 

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import URDF, on_a_free_base
 
 import pmke
-from pmke.planners.window import WindowProblem
+from pmke.planners.predictive.window import WindowProblem
+
+from helpers import URDF, on_a_free_base
 
 
 def _problem(source: str, task: str, seed: int, cost: str = "kinetic_energy") -> tuple[WindowProblem, np.ndarray]:

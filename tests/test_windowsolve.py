@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import URDF
 from scipy.optimize import minimize
 
 import pmke
-from pmke.planners import pmke as pmke_planner
-from pmke.planners.window import WindowProblem
-from pmke.planners.windowsolve import solve_window
+from pmke.planners.predictive import planner as pmke_planner
+from pmke.planners.predictive.window import WindowProblem
+from pmke.planners.predictive.windowsolve import solve_window
+
+from helpers import URDF
 
 
 def _slsqp(problem: WindowProblem, z0: np.ndarray) -> np.ndarray:

@@ -5,11 +5,12 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from test_model import analytic_jacobian, analytic_mass
 
 import pmke
 from pmke.exceptions import SettingsError
 from pmke.planners import Tracker, WPinvSettings
+
+from helpers import analytic_jacobian, analytic_mass
 
 
 def _lagrange_step(M: np.ndarray, J: np.ndarray, xd: np.ndarray) -> np.ndarray:

@@ -6,9 +6,10 @@ import os
 
 import pytest
 import yaml
-from conftest import PAPER, URDF
 
-from pmke import yamlio
+from pmke.config import yamlio
+
+from helpers import PAPER, URDF
 
 SIM1 = (PAPER / "sim1.yaml").read_text().replace("../../robots/space3dof.urdf", str(URDF))
 

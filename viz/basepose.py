@@ -11,10 +11,9 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from pmke.floating import attitude, body_centre, xyz_quaternion
-
-from .runs import Run
-from .scene import ee_positions, skeleton
+from pmke.model.floating import attitude, body_centre, xyz_quaternion
+from pmke_viz.runs import Run
+from pmke_viz.scene import ee_positions, skeleton
 
 
 def base_transforms(run: Run) -> np.ndarray | None:
@@ -26,7 +25,7 @@ def base_transforms(run: Run) -> np.ndarray | None:
 
 
 def base_attitude(run: Run) -> np.ndarray | None:
-    """The base's rotation from its start, rad, at every sample (:func:`pmke.floating.attitude`), or None."""
+    """The base's rotation from its start, rad, at every sample (:func:`pmke.model.floating.attitude`), or None."""
     base = run.arrays.get("base")
     return None if base is None else attitude(base)
 

@@ -16,13 +16,12 @@ import numpy as np
 from matplotlib.figure import Figure
 
 import pmke
-from pmke.config import set_dynamics
+from pmke.config.runfile import set_dynamics
 from pmke.costs import COSTS, TorqueCost, get_cost, rates, sample_rates
 from pmke.costs.dynamic import sample_motion
-from pmke.metrics import running_integral
-
-from .runs import Run
-from .style import joint_color, run_color, run_style
+from pmke.evaluate.metrics import running_integral
+from pmke_viz.runs import Run
+from pmke_viz.style import joint_color, run_color, run_style
 
 
 def chosen_cost(runs: list[Run]) -> str:

@@ -1,6 +1,6 @@
 """The scene's obstacles as the replay and the strobe draw them, read from a result's ``config["scene"]``.
 
-Each obstacle is a dict in the run file's syntax (:func:`pmke.collision.Obstacle.as_dict`): ``name``,
+Each obstacle is a dict in the run file's syntax (:func:`pmke.model.collision.Obstacle.as_dict`): ``name``,
 ``shape`` (box ``size`` full lengths; sphere ``radius``; cylinder and capsule ``radius`` and ``length``
 along their own z, centred; plane ``normal`` and ``offset``, solid where ``n . x <= offset``; mesh
 ``file`` and ``scale``) and, but for a plane, its pose ``xyz`` (m) and ``quat`` (x, y, z, w) in the
@@ -25,8 +25,7 @@ import pinocchio as pin
 import trimesh
 
 from pmke.exceptions import ResultError
-
-from .runs import Run
+from pmke_viz.runs import Run
 
 OBSTACLE_COLOR = 0x9A9CA4  # neutral grey
 OBSTACLE_OPACITY = 0.45

@@ -10,9 +10,9 @@
 - ``clearance``: the smallest signed distance between checked bodies over time, mm, with
   the collision margin and contact (0), for results that have it;
 - ``cost_integral``, ``torques``, ``power``: the cost the planners minimised, when it is
-  not kinetic energy (:mod:`viz.costplots`).
+  not kinetic energy (:mod:`pmke_viz.costplots`).
 
-Each result has its own colour and line style (:mod:`viz.style`); joints have the
+Each result has its own colour and line style (:mod:`pmke_viz.style`); joints have the
 paper's colours (blue, red, yellow, ...). Singular times are marked by a thin band.
 """
 
@@ -25,15 +25,14 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
 
-from pmke.floating import angular_rate
-
-from .basepose import base_attitude, base_outline, world_ee, world_skeleton
-from .costplots import cost_figures
-from .files import staged
-from .obstacles import footprint, hit_bodies, margin_of, scene_of
-from .runs import Run, evenly_spaced
-from .scene import reference_points
-from .style import DEFAULT_STROBES, joint_color, run_color, run_style
+from pmke.model.floating import angular_rate
+from pmke_viz.basepose import base_attitude, base_outline, world_ee, world_skeleton
+from pmke_viz.costplots import cost_figures
+from pmke_viz.files import staged
+from pmke_viz.obstacles import footprint, hit_bodies, margin_of, scene_of
+from pmke_viz.runs import Run, evenly_spaced
+from pmke_viz.scene import reference_points
+from pmke_viz.style import DEFAULT_STROBES, joint_color, run_color, run_style
 
 FORMATS = ("png", "svg")
 SINGULAR_WINDOW = 0.25  # s either side of a singular time left out of the speed axis limits
@@ -200,7 +199,7 @@ def strobe_figure(runs: list[Run], strobes: int = DEFAULT_STROBES) -> Figure | N
 
 
 def _footprints(run: Run) -> list[tuple[str, bool, np.ndarray, float | None]]:
-    """The run's obstacles seen from above (:func:`viz.obstacles.footprint`): (name, in the collision pair,
+    """The run's obstacles seen from above (:func:`pmke_viz.obstacles.footprint`): (name, in the collision pair,
     corners k x 2 or a circle's bounding square, radius or None for a polygon) each, m."""
     out, hit = [], hit_bodies(run)
     for ob in scene_of(run):

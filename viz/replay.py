@@ -10,13 +10,13 @@ for 3D arms, seen from the front), in the order given:
 - ``path``: the reference path (dark dots); ``trace``: the end-effector trace (a line
   in the result's colour);
 - ``scene/obstacles/NAME``: the obstacles of the result's ``scene`` section, see-through
-  grey (:mod:`viz.obstacles`). A run that touched something has the links of its first
+  grey (:mod:`pmke_viz.obstacles`). A run that touched something has the links of its first
   contact drawn red for the whole run (and see-through red on its ghosts from the contact
   time on), and the obstacle of that pair tinted red.
 
 The whole scene is shifted so that its centre is at the world origin, which is what
 meshcat's orbit camera looks at. The page holds each mesh once, however many runs and
-ghosts draw it (:mod:`viz.page`).
+ghosts draw it (:mod:`pmke_viz.page`).
 """
 
 from __future__ import annotations
@@ -40,14 +40,14 @@ from meshcat.animation import Animation
 from meshcat.commands import SetAnimation
 from pinocchio.visualize import MeshcatVisualizer
 
-from .basepose import base_box, base_transforms, box_corners, world_ee, world_skeleton
-from .files import write_text_atomic
-from .obstacles import bound_points, draw_obstacles, hit_bodies, scene_of
-from .page import light_page
-from .runs import Run, evenly_spaced
-from .scene import HIT_COLOR, arm_geometry, marked_visual, reference_points
-from .style import DEFAULT_GHOSTS, rgb, run_color
-from .window import offline_visualizer
+from pmke_viz.basepose import base_box, base_transforms, box_corners, world_ee, world_skeleton
+from pmke_viz.files import write_text_atomic
+from pmke_viz.obstacles import bound_points, draw_obstacles, hit_bodies, scene_of
+from pmke_viz.page import light_page
+from pmke_viz.runs import Run, evenly_spaced
+from pmke_viz.scene import HIT_COLOR, arm_geometry, marked_visual, reference_points
+from pmke_viz.style import DEFAULT_GHOSTS, rgb, run_color
+from pmke_viz.window import offline_visualizer
 
 # Planar ghosts rarely overlap: as light as the paper's strobes. A 3D arm's slow inner
 # links stack up, so there the opacity is chosen for all ghosts together to cover <= 75 %.
@@ -89,7 +89,7 @@ class Replay:
             self.vis[f"{group}/{part}"].set_property("visible", visible)
 
     def html(self) -> str:
-        """The self-contained page (meshcat's ``static_html``, each mesh once: :mod:`viz.page`) with a legend."""
+        """The self-contained page (meshcat's ``static_html``, each mesh once: :mod:`pmke_viz.page`) with a legend."""
         page = light_page(self.vis.static_html())
         page = page.replace("<title>MeshCat</title>", "<title>pmke replay</title>", 1)
         head, end, tail = page.rpartition("</body>")  # the template's, after the embedded script

@@ -3,7 +3,7 @@
 Layout under ``DIR`` (the result folders ``DIR/CONFIG/PLANNER`` already exist)::
 
     index.html                   the table as HTML, links to everything below
-    CONFIG/figures/NAME.png|svg  the plots comparing the planners (see viz.plots)
+    CONFIG/figures/NAME.png|svg  the plots comparing the planners (see pmke_viz.plots)
     CONFIG/replay.html           the 3D replay, planners side by side (reference first)
 
 The compare replays keep every k-th IK step as a keyframe, the largest k that still
@@ -17,12 +17,11 @@ import html
 from pathlib import Path
 
 import pmke
-from pmke.compare import format_table
-
-from .files import staged
-from .plots import make_figures, save_figures
-from .replay import build_replay, stride_for_rate
-from .runs import Run, runs_from_results
+from pmke.studies.compare import format_table
+from pmke_viz.files import staged
+from pmke_viz.plots import make_figures, save_figures
+from pmke_viz.replay import build_replay, stride_for_rate
+from pmke_viz.runs import Run, runs_from_results
 
 COMPARE_KEYFRAME_RATE = 25.0  # keyframes per second in the compare replays (see the module docstring)
 _CSS = """body{font:15px/1.4 sans-serif;max-width:1100px;margin:2em auto;padding:0 1em;color:#222}
@@ -61,7 +60,7 @@ def write_compare_artifacts(out: Path, table: dict, results: dict[str, dict[str,
 
 
 def markdown_table_html(markdown: str) -> str:
-    """A Markdown pipe table (as :func:`pmke.compare.format_table` writes it) as an HTML table."""
+    """A Markdown pipe table (as :func:`pmke.studies.compare.format_table` writes it) as an HTML table."""
     rows = [line.strip().strip("|").split("|") for line in markdown.splitlines() if line.strip().startswith("|")]
     if not rows:
         return ""

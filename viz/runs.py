@@ -16,9 +16,9 @@ import numpy as np
 
 import pmke
 from pmke.exceptions import ResultError, RobotError
-from pmke.result import to_plain
+from pmke.io.result import to_plain
 
-# What every figure and the replay read from motion.npz (see pmke.result).
+# What every figure and the replay read from motion.npz (see pmke.io.result).
 ARRAYS = ("t", "q", "qd", "x", "x_ref", "sigma_min", "kinetic_energy", "energy_integral", "spectral_radius")
 
 _ROBOTS: dict[str, pmke.Robot] = {}
@@ -147,7 +147,7 @@ def load_runs(folders: list[str | Path]) -> list[Run]:
 
 
 def runs_from_results(results: dict[str, pmke.Result], folders: dict[str, Path] | None = None) -> list[Run]:
-    """In-memory results (as :func:`pmke.compare.run_compare` holds them), keyed by planner."""
+    """In-memory results (as :func:`pmke.studies.compare.run_compare` holds them), keyed by planner."""
     runs = []
     for name, r in results.items():
         meta = json.loads(json.dumps(r.to_json(), default=to_plain))

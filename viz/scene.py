@@ -12,7 +12,7 @@ import trimesh
 
 import pmke
 from pmke.exceptions import RobotError
-from pmke.robot import build_model
+from pmke.model.robot import build_model
 
 
 @dataclass(frozen=True)

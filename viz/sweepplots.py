@@ -16,8 +16,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from pmke.sweep.summary import heat_table, swept_pairs, with_ratios
-
-from .style import run_color
+from pmke_viz.style import run_color
 
 
 def write_sweep_figures(out: str | Path, rows: pd.DataFrame, meta: dict) -> list[str]:

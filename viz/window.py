@@ -5,7 +5,7 @@
 (``ZMQWebSocketBridge.handle_zmq``: the scene tree, the caching, the static-page
 template) without binding sockets or starting a subprocess, so writing a page needs
 no port and no network. The page embeds meshcat's ``main.min.js`` and every command
-as a ``data:`` URL, so it works offline (:mod:`viz.page` then makes it light).
+as a ``data:`` URL, so it works offline (:mod:`pmke_viz.page` then makes it light).
 """
 
 from __future__ import annotations

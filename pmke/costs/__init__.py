@@ -13,7 +13,7 @@ Two kinds, one module each:
 - costs of the torques (:mod:`.dynamic`): a rate ``l(tau, v)`` of the inverse-dynamics
   torques, summed over the samples of a motion with its own accelerations (three
   samples per term, ``coupling = 3``): ``torque`` (``tau^T W tau``) and
-  ``electrical`` (the motors' power, :mod:`pmke.motors`, J).
+  ``electrical`` (the motors' power, :mod:`pmke.model.motors`, J).
 
 :func:`integral` gives either kind's integral along samples. Adding a cost: one class
 in the module of its kind (subclass :class:`VelocityMetricCost` when the rate is
@@ -24,10 +24,19 @@ then accepted as ``cost:`` by the optimising planners and reported in every
 ``result.json`` under ``costs``.
 """
 
-from .base import COSTS, Cost, RateDerivatives, UnknownCost, VelocityMetricCost, WeightedSum, get_cost, register
-from .dynamic import Electrical, Torque, TorqueCost, sample_integral, sample_rates, sample_terms
-from .stages import StageDerivatives, integral, rates, stage, stage_derivatives, stage_derivatives_rows
-from .velocity import BaseRate, JointSpeed, KineticEnergy
+from pmke.costs.base import (
+    COSTS,
+    Cost,
+    RateDerivatives,
+    UnknownCost,
+    VelocityMetricCost,
+    WeightedSum,
+    get_cost,
+    register,
+)
+from pmke.costs.dynamic import Electrical, Torque, TorqueCost, sample_integral, sample_rates, sample_terms
+from pmke.costs.stages import StageDerivatives, integral, rates, stage, stage_derivatives, stage_derivatives_rows
+from pmke.costs.velocity import BaseRate, JointSpeed, KineticEnergy
 
 __all__ = ["BaseRate", "COSTS", "Cost", "Electrical", "JointSpeed", "KineticEnergy", "RateDerivatives",
            "StageDerivatives", "Torque", "TorqueCost", "UnknownCost", "VelocityMetricCost", "WeightedSum", "get_cost",

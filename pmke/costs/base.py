@@ -9,8 +9,8 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..exceptions import PmkeError, did_you_mean
-from ..model import ArmModel
+from pmke.exceptions import PmkeError, did_you_mean
+from pmke.model.interface import ArmModel
 
 _FD = 1e-6  # finite-difference step for the q-Hessian of a rate, rad
 

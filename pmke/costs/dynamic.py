@@ -2,10 +2,10 @@
 
 Their rate depends on the torques ``tau = model.torques(q, v, a)``, Pinocchio's RNEA
 (the single source of torques: on a fixed base the arm's, with its gravity; on a
-free base the floating model's, the base unforced, :meth:`pmke.floating.FloatingArm.torques`),
+free base the floating model's, the base unforced, :meth:`pmke.model.floating.FloatingArm.torques`),
 so on the accelerations too. On samples ``q_0..q_N`` with steps ``h_k`` (s) the speeds and
 accelerations are the motion's own differences, the arm at rest before ``t_0`` and
-after ``t_N`` (as :func:`pmke.validate.accelerations` has them)::
+after ``t_N`` (as :func:`pmke.evaluate.validate.accelerations` has them)::
 
     v_i = (q_{i+1} - q_i) / h_i  (v_N = 0),   a_i = (v_i - v_{i-1}) / hb_i  (v_{-1} = 0),
 
@@ -24,9 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model import ArmModel
-from ..motors import FRICTION_SPEED, POWER_SMOOTHING, Motors, assumed_motors
-from .base import Cost, register
+from pmke.costs.base import Cost, register
+from pmke.model.interface import ArmModel
+from pmke.model.motors import FRICTION_SPEED, POWER_SMOOTHING, Motors, assumed_motors
 
 
 @dataclass(frozen=True)
@@ -146,7 +146,7 @@ def sample_rates(cost: TorqueCost, model: ArmModel, Q: np.ndarray, dts: np.ndarr
 def sample_terms(cost: TorqueCost, model: ArmModel, Q: np.ndarray, dts: np.ndarray, hessian: bool = True, **ends):
     """Value, gradient g (N+1, n) and Gauss-Newton Hessian blocks of the smoothed integral.
 
-    Blocks as :meth:`pmke.planners.trajopt.PathProblem._energy_terms` wants them: diagonal
+    Blocks as :meth:`pmke.planners.wholepath.trajopt.PathProblem._energy_terms` wants them: diagonal
     Hd (N+1, n, n), ``B_k = d2/dq_{k+1}dq_k`` (N, n, n), ``B2_k = d2/dq_{k+2}dq_k`` (N-1, n, n).
     ``ends``: ``v_before`` and ``last`` of :func:`sample_motion` (neither changes the derivative maps).
     ``hessian`` False: the blocks are None (a gradient for SLSQP).
@@ -209,7 +209,7 @@ def _motors(model: ArmModel) -> Motors:
 
 @register
 class Electrical(TorqueCost):
-    """The motors' electrical power (W), integral J: copper losses and mechanical power (:mod:`pmke.motors`).
+    """The motors' electrical power (W), integral J: copper losses and mechanical power (:mod:`pmke.model.motors`).
 
     ``u = tau + b v + c tanh(v / e)`` (joint torque plus friction), ``P = sum_j r_j u_j^2 + s(u_j v_j)`` with
     ``r = R / (k n)^2``; ``s(x) = x`` with regeneration, else ``max(x, 0)``, smoothed for the optimisers as

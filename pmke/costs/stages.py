@@ -6,9 +6,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model import ArmModel
-from .base import Cost
-from .dynamic import TorqueCost, sample_integral
+from pmke.costs.base import Cost
+from pmke.costs.dynamic import TorqueCost, sample_integral
+from pmke.model.interface import ArmModel
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,7 @@
 
 ``base_rate``: ``1/2 |omega_b|^2`` (rad^2/s^2; integral rad^2/s), the base's angular rate
 on a free-floating base, ``omega_b = G_w(q) qd`` (the angular rows of the base's
-twist per unit joint speed, :meth:`pmke.floating.FloatingArm.base_velocity_map`):
+twist per unit joint speed, :meth:`pmke.model.floating.FloatingArm.base_velocity_map`):
 the cost of minimum attitude disturbance, ``W = G_w^T G_w`` (only semidefinite:
 add it to a definite cost, e.g. ``kinetic_energy + 10 * base_rate``).
 """
@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model import ArmModel
-from .base import RateDerivatives, UnknownCost, VelocityMetricCost, register
+from pmke.costs.base import RateDerivatives, UnknownCost, VelocityMetricCost, register
+from pmke.model.interface import ArmModel
 
 
 @register

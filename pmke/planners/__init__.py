@@ -6,13 +6,13 @@ class (:mod:`pmke.planners.settings`): ``PLANNERS[name](settings).plan(model, pa
 
 from __future__ import annotations
 
-from ..exceptions import PlannerError, did_you_mean
-from .base import Planner, Progress, Tracker, run_tracking
-from .global_opt import GlobalOptimum
-from .lsv import LSV
-from .pmke import PMKE, PaperPMKE
-from .settings import GlobalSettings, LSVSettings, PMKESettings, TrackerSettings, WPinvSettings
-from .wpinv import WeightedPinv
+from pmke.exceptions import PlannerError, did_you_mean
+from pmke.planners.base import Planner, Progress, Tracker, run_tracking
+from pmke.planners.lsv import LSV
+from pmke.planners.predictive.planner import PMKE, PaperPMKE
+from pmke.planners.settings import GlobalSettings, LSVSettings, PMKESettings, TrackerSettings, WPinvSettings
+from pmke.planners.wholepath.planner import GlobalOptimum
+from pmke.planners.wpinv import WeightedPinv
 
 PLANNERS: dict[str, type[Planner]] = {cls.name: cls for cls in (LSV, WeightedPinv, PMKE, PaperPMKE, GlobalOptimum)}
 

@@ -19,14 +19,14 @@ from typing import ClassVar
 
 import numpy as np
 
-from ..costs import VelocityMetricCost
-from ..exceptions import PlannerError
-from ..floating import is_floating
-from ..model import ArmModel, redundancy
-from ..motion import Motion
-from ..paths import TimedPath
-from .settings import TrackerSettings
-from .tracker import StepResult, Tracker
+from pmke.costs import VelocityMetricCost
+from pmke.exceptions import PlannerError
+from pmke.model.floating import is_floating
+from pmke.model.interface import ArmModel, redundancy
+from pmke.paths.curves import TimedPath
+from pmke.planners.motion import Motion
+from pmke.planners.settings import TrackerSettings
+from pmke.planners.tracker import StepResult, Tracker
 
 __all__ = ["DeadlineReached", "Planner", "Progress", "StepResult", "Tracker", "run_tracking"]
 

@@ -16,7 +16,7 @@ from typing import Any
 import daqp
 import numpy as np
 
-from ..collision import near_gradients
+from pmke.model.collision import near_gradients
 
 Tracker = Any  # a pmke.planners.tracker.Tracker (its robot, collision, dt and threshold are read)
 

@@ -8,11 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..model import ArmModel
-from ..motion import Motion
-from ..paths import TimedPath
-from .base import Planner, run_tracking
-from .settings import LSVSettings
+from pmke.model.interface import ArmModel
+from pmke.paths.curves import TimedPath
+from pmke.planners.base import Planner, run_tracking
+from pmke.planners.motion import Motion
+from pmke.planners.settings import LSVSettings
 
 
 class LSV(Planner):

@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..collision import near_gradients
+from pmke.model.collision import near_gradients
 
 MARGIN = 1e-3
 ACCEL_MARGIN = 1e-2
@@ -105,7 +105,7 @@ class LimitPenalty:
 class ClearancePenalty:
     """Collisions of the whole-path problem, as the limits: an exterior quadratic penalty.
 
-    At every sample q_1..q_N each pair of the model's collision model (:mod:`pmke.collision`) nearer
+    At every sample q_1..q_N each pair of the model's collision model (:mod:`pmke.model.collision`) nearer
     than ``reach`` (m; default its margin) costs ``w/2 (reach - d)^2`` (m^2 times ``weight``); the gradient
     is coal's witness points' and the Gauss-Newton Hessian ``w grad d grad d^T`` sits on the diagonal blocks.
     """

@@ -15,8 +15,8 @@ from typing import Any
 
 import numpy as np
 
-from ..costs import COSTS, UnknownCost, VelocityMetricCost, get_cost
-from ..exceptions import SettingsError
+from pmke.costs import COSTS, UnknownCost, VelocityMetricCost, get_cost
+from pmke.exceptions import SettingsError
 
 MAX_HORIZON = 50  # window NLP size grows as h^2 n; beyond this a typo, not a plan
 

@@ -27,7 +27,7 @@ re-solved with the remaining joints, until no joint violates. When too few
 joints remain free the task is tracked as well as the free joints allow, and
 the error shows in the tracking metric (and the result's status).
 
-Collisions (the model's ``collision``, :mod:`pmke.collision`): every pair nearer than the
+Collisions (the model's ``collision``, :mod:`pmke.model.collision`): every pair nearer than the
 margin plus the influence distance ``d_i`` gets a velocity damper on the step,
 
     grad d . dq >= -damper_speed dt (d - margin) / influence,
@@ -62,9 +62,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_triangular
 
-from ..collision import avoided
-from ..model import ArmModel
-from .dampers import avoid
+from pmke.model.collision import avoided
+from pmke.model.interface import ArmModel
+from pmke.planners.dampers import avoid
 
 _TASK_SLACK = 1e-6  # relative task residual a clamped step may leave before the secondary step yields
 

@@ -16,13 +16,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..costs import get_cost
-from ..model import ArmModel
-from ..motion import Motion
-from ..paths import TimedPath
-from .base import Planner, run_tracking
-from .settings import WPinvSettings
-from .tracker import Tracker
+from pmke.costs import get_cost
+from pmke.model.interface import ArmModel
+from pmke.paths.curves import TimedPath
+from pmke.planners.base import Planner, run_tracking
+from pmke.planners.motion import Motion
+from pmke.planners.settings import WPinvSettings
+from pmke.planners.tracker import Tracker
 
 
 class WeightedPinv(Planner):

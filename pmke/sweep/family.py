@@ -27,10 +27,10 @@ from typing import Any
 
 import numpy as np
 
-from ..config import config_from_dict
-from ..exceptions import ConfigError, PmkeError, SweepError, did_you_mean
-from ..robot import TASK_ROWS, load_robot
-from ..schema import _is_number
+from pmke.config.fields import _is_number
+from pmke.config.runfile import config_from_dict
+from pmke.exceptions import ConfigError, PmkeError, SweepError, did_you_mean
+from pmke.model.robot import TASK_ROWS, load_robot
 
 KEYS = ("robot", "task", "ee_frame", "count", "seed", "shapes", "size", "duration", "spread", "q_center", "planner")
 SHAPES = ("line", "circle")

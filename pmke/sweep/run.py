@@ -25,11 +25,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
-from ..api import plan
-from ..config import Config, config_from_dict
-from ..exceptions import SweepError
-from .spec import Sweep, Task, load_sweep
-from .table import Table, table_schema
+from pmke.api import plan
+from pmke.config.runfile import Config, config_from_dict
+from pmke.exceptions import SweepError
+from pmke.sweep.spec import Sweep, Task, load_sweep
+from pmke.sweep.table import Table, table_schema
 
 FLUSH_S = 2.0  # s between writes of finished rows
 _CACHE = 32  # configs a worker thread keeps

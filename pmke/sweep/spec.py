@@ -35,13 +35,13 @@ from typing import Any
 
 import numpy as np
 
-from ..config import config_field, load_config
-from ..costs import COSTS
-from ..exceptions import ConfigError, PmkeError, SweepError, did_you_mean
-from ..planners import PLANNERS, TrackerSettings
-from ..schema import Field, _coerce, plain
-from ..yamlio import read_yaml
-from .family import Family, family_configs, parse_family, whole
+from pmke.config.fields import Field, _coerce, plain
+from pmke.config.runfile import config_field, load_config
+from pmke.config.yamlio import read_yaml
+from pmke.costs import COSTS
+from pmke.exceptions import ConfigError, PmkeError, SweepError, did_you_mean
+from pmke.planners import PLANNERS, TrackerSettings
+from pmke.sweep.family import Family, family_configs, parse_family, whole
 
 TOP_KEYS = ("configs", "planners", "baseline", "cost", "grid", "samples", "family")
 DISTRIBUTIONS = ("uniform", "choice", "perturb")

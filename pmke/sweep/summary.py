@@ -15,8 +15,8 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..config import config_field
-from ..output import write_text_atomic
+from pmke.config.runfile import config_field
+from pmke.io.staging import write_text_atomic
 
 
 def shared_keys(keys: list[str]) -> list[str]:

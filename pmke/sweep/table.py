@@ -23,9 +23,9 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 from filelock import FileLock, Timeout
 
-from ..config import config_field
-from ..costs import COSTS
-from ..exceptions import SweepError
+from pmke.config.runfile import config_field
+from pmke.costs import COSTS
+from pmke.exceptions import SweepError
 
 SCHEMA = "pmke-sweep/1"
 TABLE = "results.parquet"

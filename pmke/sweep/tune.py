@@ -17,13 +17,13 @@ from typing import Any
 import pandas as pd
 import yaml
 
-from ..config import config_field, config_from_dict, load_config
-from ..exceptions import ConfigError, SettingsError, SweepError
-from ..output import write_text_atomic
-from ..planners import PLANNERS
-from ..yamlio import read_yaml
-from .run import SweepRun, run_sweep
-from .spec import TOP_KEYS, Sweep, load_sweep, sweep_from_dict
+from pmke.config.runfile import config_field, config_from_dict, load_config
+from pmke.config.yamlio import read_yaml
+from pmke.exceptions import ConfigError, SettingsError, SweepError
+from pmke.io.staging import write_text_atomic
+from pmke.planners import PLANNERS
+from pmke.sweep.run import SweepRun, run_sweep
+from pmke.sweep.spec import TOP_KEYS, Sweep, load_sweep, sweep_from_dict
 
 RANGES: dict[str, list] = {"prediction_step": [0.25, 0.5, 1.0, 2.0], "horizon": [2, 4, 6, 8],
                            "update_interval": [0.25, 0.5, 1.0]}

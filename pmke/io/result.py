@@ -1,0 +1,119 @@
+"""A planner's result: the motion, its metrics, and how it is written to disk.
+
+``DIR/result.json`` (schema in docs/results.md, version :data:`SCHEMA`) holds
+the scalar metrics at the top level, the planner's own diagnostics nested under
+``diagnostics`` and the resolved config under ``config``; ``DIR/motion.npz``
+holds the arrays (``t``, ``q``, ``qd``, ``x``, ``x_ref``, plus ``sigma_min``,
+``kinetic_energy``, ``energy_integral``, ``spectral_radius``). A folder is
+written whole or not at all (:mod:`pmke.io.staging`); files already in it that are
+not ours are kept.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from pmke.exceptions import ResultError
+from pmke.io.staging import staged
+from pmke.planners.motion import Motion
+
+SCHEMA = "pmke-result/2"
+
+
+@dataclass
+class Result:
+    """What :func:`pmke.plan` returns: the motion, its metrics and series, the resolved config."""
+
+    planner: str
+    robot: str
+    motion: Motion
+    metrics: dict[str, Any]
+    series: dict[str, np.ndarray]
+    config: dict[str, Any]
+    wall_time: float
+    status: str = "ok"
+    status_reason: str = ""
+
+    @property
+    def ok(self) -> bool:
+        """Whether the motion is valid (:mod:`pmke.evaluate.validate`): only such a result is ranked."""
+        return self.status == "ok"
+
+    def __getattr__(self, key: str) -> Any:
+        metrics = self.__dict__.get("metrics", {})
+        if key in metrics:
+            return metrics[key]
+        raise AttributeError(key)
+
+    def to_json(self) -> dict[str, Any]:
+        m = self.motion
+        return {
+            "schema": SCHEMA,
+            "planner": self.planner,
+            "robot": self.robot,
+            "status": self.status,
+            "status_reason": self.status_reason,
+            **self.metrics,
+            "singular": bool(m.singular),
+            "singular_time": m.singular_time,
+            "wall_time": self.wall_time,
+            "diagnostics": m.diagnostics,
+            "config": self.config,
+        }
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        m = self.motion
+        base = {} if m.base is None else {"base": m.base, "base_velocity": m.base_velocity}
+        return {"t": m.t, "q": m.q, "qd": m.qd, "x": m.x, "x_ref": m.x_ref, "sigma_min": m.sigma_min, **base,
+                **self.series}
+
+    def save(self, out: str | Path) -> Path:
+        """Write ``result.json`` and ``motion.npz`` into ``out`` (created or replaced)."""
+        return write_folder(out, {"result.json": self.to_json()}, {"motion.npz": self.arrays()})
+
+
+def write_folder(out: str | Path, jsons: dict[str, Any], arrays: dict[str, dict] | None = None,
+                 texts: dict[str, str] | None = None) -> Path:
+    """Write JSON, npz and text files into folder ``out`` whole or not at all (see :mod:`pmke.io.staging`)."""
+    with staged(out) as tmp:
+        for name, obj in jsons.items():
+            (tmp / name).write_text(json.dumps(obj, indent=2, default=to_plain) + "\n")
+        for name, arrs in (arrays or {}).items():
+            np.savez_compressed(tmp / name, **arrs)
+        for name, text in (texts or {}).items():
+            (tmp / name).write_text(text)
+    return Path(out)
+
+
+def to_plain(obj: Any) -> Any:
+    """JSON form of numpy values and paths (``json.dumps(default=to_plain)``)."""
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, (np.floating, np.integer, np.bool_)):
+        return obj.item()
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(type(obj).__name__)
+
+
+def load_result(folder: str | Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
+    """Read back a result folder: (result.json as dict, motion arrays)."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise ResultError(f"{folder}: no such result folder")
+    meta, npz = folder / "result.json", folder / "motion.npz"
+    for f in (meta, npz):
+        if not f.is_file():
+            raise ResultError(f"{folder}: no {f.name} in this folder (is it a pmke result?)")
+    try:
+        data = json.loads(meta.read_text())
+        with np.load(npz) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (ValueError, OSError) as exc:
+        raise ResultError(f"{folder}: unreadable result: {exc}") from None
+    return data, arrays

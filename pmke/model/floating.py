@@ -1,0 +1,404 @@
+"""A free-floating base: the arm on a spacecraft that no external force holds.
+
+With no external force the system's momentum is conserved. pmke starts it at
+zero, so, with the base's twist ``v_b`` in its own frame (Pinocchio's planar or
+free-flyer joint) and the full CRBA inertia ``H = [[H_b, H_bm], [H_bm^T, H_m]]``,
+
+    H_b v_b + H_bm qd = 0   =>   v_b = G(q) qd,   G = -H_b^-1 H_bm   (nb x n),
+
+(Umetani and Yoshida). The end effector then moves by the generalized Jacobian
+``J* = J_m + J_b G`` and the whole system's kinetic energy is ``1/2 qd^T H* qd``
+with ``H* = H_m - H_bm^T H_b^-1 H_bm``. In the base's own frame none of these
+depend on where the base is, only on the joints.
+
+The base's pose depends on the joints' whole history (the angular-momentum
+constraint is not integrable), so :class:`FloatingArm` keeps an *anchor*: a
+joint configuration with its base pose. The base at any ``q`` is reached from the
+anchor along the straight joint segment: the twist ``int_0^1 G(q_a + s d) d ds``,
+``d = q - q_a``, by 3-point Gauss-Legendre, applied with ``pin.integrate``; the
+base is then shifted so that the system's centre of mass stays where it started
+(zero linear momentum, exactly). The tracking loop moves the anchor after every
+IK step (:meth:`FloatingArm.advance`), so a motion's base is integrated along
+the motion itself; a PMKE window's samples see the base reached along the
+straight segment from the current configuration to each sample.
+
+Units: m, rad, kg, kg m^2; base poses as Pinocchio configurations (planar:
+x, y, cos, sin; free-flyer: x, y, z and a quaternion x, y, z, w).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from pmke.model.robot import _LWA, Robot, _frame_id
+
+_GAUSS = np.polynomial.legendre.leggauss(3)
+_FD = 1e-6  # rad: finite-difference step of d(H* a)/dq and of the base along a segment
+SHORT = 1e-3  # rad: within this of the anchor, kinematics' Jacobian is J* (see FloatingArm.kinematics)
+
+
+@dataclass(frozen=True)
+class BaseSpec:
+    """A free base: ``kind`` planar (x, y, yaw; for xy tasks) or free (6 DOF), mass (kg), inertia about its
+    centre of mass (3 x 3, kg m^2, base frame), centre of mass (m, base frame), box size (m, for the replay)
+    and pose at t = 0 (planar: x, y, yaw; free: x, y, z, roll, pitch, yaw; m and rad)."""
+
+    kind: str
+    mass: float
+    inertia: np.ndarray
+    com: np.ndarray
+    size: tuple[float, float, float]
+    pose: np.ndarray
+
+    @property
+    def nb(self) -> int:
+        return 3 if self.kind == "planar" else 6
+
+    def body_centre(self) -> np.ndarray:
+        """The centre of the base's box in the base frame, m (:func:`body_centre`)."""
+        return body_centre(self.kind, self.com, self.size)
+
+    def configuration(self) -> np.ndarray:
+        """The pose as a Pinocchio configuration of the root joint."""
+        p = self.pose
+        if self.kind == "planar":
+            return np.array([p[0], p[1], np.cos(p[2]), np.sin(p[2])])
+        quat = pin.Quaternion(pin.rpy.rpyToMatrix(*p[3:]))
+        return np.concatenate([p[:3], quat.coeffs()])
+
+
+class FloatingArm(Robot):
+    """``arm`` on a free-floating base (see the module docstring); the same joints, limits and task.
+
+    ``kinematics``, ``forward`` and ``frame_placement`` are the inertial frame's, with the
+    base where the anchor's history puts it; ``jacobian`` is ``J*``, ``mass_matrix`` ``H*``.
+    """
+
+    def __init__(self, arm: Robot, spec: BaseSpec) -> None:
+        self.__dict__.update(arm.__dict__)  # joints, limits, task, URDF and the cost settings
+        self.collision = None  # the arm's hangs on the fixed model; the config builds the floating one
+        self.arm, self.base_spec, self.nb = arm, spec, spec.nb
+        root = pin.JointModelPlanar() if spec.kind == "planar" else pin.JointModelFreeFlyer()
+        body = pin.Inertia(spec.mass, spec.com, spec.inertia) if spec.mass > 0 else None
+        self.root, self.fmodel = mounted(arm.model, root, "floating_base", body)
+        self.fmodel.gravity = pin.Motion.Zero()
+        self.fdata = self.fmodel.createData()
+        self.fee = _frame_id(self.fmodel, arm.ee_frame)
+        self.nqb = self.root.nq
+        self._lower_indices = np.tril_indices(self.fmodel.nv, -1)
+        self._exact_far = True
+        self._gcache: tuple[bytes, np.ndarray, np.ndarray] | None = None
+        self.start(np.zeros(self.nv))
+
+    # ---- the base -----------------------------------------------------
+    def start(self, q0: np.ndarray, pose: np.ndarray | None = None) -> None:
+        """Anchor the base at its initial pose (or ``pose``) for the joints ``q0``: every plan starts here."""
+        self.q_anchor = np.array(q0, float)
+        self.b_anchor = self.base_spec.configuration() if pose is None else np.array(pose, float)
+        self.com0 = pin.centerOfMass(self.fmodel, self.fdata, self.full(self.b_anchor, self.q_anchor))
+
+    def advance(self, q: np.ndarray) -> np.ndarray:
+        """Move the anchor to ``q`` (the base integrated along the segment); returns the base pose there."""
+        b = self.base_at(q)
+        self.q_anchor, self.b_anchor = np.array(q, float), b
+        return b
+
+    def full(self, b: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """The floating model's configuration: base pose, then the joints."""
+        return np.concatenate([b, self.to_pin(np.asarray(q, float))])
+
+    def _inertia(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """G (nb, n) and the full CRBA H at ``q``, the base at the origin (neither depends on it)."""
+        key = np.asarray(q, float).tobytes()
+        if self._gcache is not None and self._gcache[0] == key:
+            return self._gcache[1], self._gcache[2]
+        H = pin.crba(self.fmodel, self.fdata, self.full(pin.neutral(self.root), q)).copy()
+        low = self._lower_indices
+        H[low] = H.T[low]  # crba fills the upper triangle
+        G = -np.linalg.solve(H[: self.nb, : self.nb], H[: self.nb, self.nb:])
+        self._gcache = (key, G, H)
+        return G, H
+
+    def base_velocity_map(self, q: np.ndarray) -> np.ndarray:
+        """G(q): the base's twist in its own frame per unit joint speed, (nb, n)."""
+        return self._inertia(q)[0].copy()
+
+    def base_at(self, q: np.ndarray) -> np.ndarray:
+        """The base pose at ``q``, reached from the anchor along the straight joint segment."""
+        return self.base_from(self.b_anchor, self.q_anchor, q)
+
+    def base_from(self, b_a: np.ndarray, q_a: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """The base pose at ``q`` reached from pose ``b_a`` at joints ``q_a`` along the straight segment (the
+        module docstring's base map; the centre of mass held at the plan's start)."""
+        d = np.asarray(q, float) - q_a
+        if not np.any(d):
+            return np.array(b_a, float)
+        # unit (cos, sin) or quaternion: pin.integrate lets the norm drift over a run, and Pinocchio's
+        # planar difference reads a rotation of no angle off a pair of norm 1 + 3e-9
+        b = pin.normalize(self.root, pin.integrate(self.root, b_a, self._segment_twist(q_a, d)))
+        return self._centred(b, q)
+
+    def _segment_twist(self, q_a: np.ndarray, d: np.ndarray) -> np.ndarray:
+        """``int_0^1 G(q_a + s d) d ds`` by 3-point Gauss-Legendre: the base's twist along the segment."""
+        s, w = _GAUSS
+        return sum(wk / 2 * self._inertia(q_a + (sk + 1) / 2 * d)[0] @ d for sk, wk in zip(s, w, strict=True))
+
+    def _centred(self, b: np.ndarray, q: np.ndarray) -> np.ndarray:
+        """``b`` shifted so that the system's centre of mass is where the plan started (zero linear momentum)."""
+        k = 2 if self.base_spec.kind == "planar" else 3
+        b = np.array(b, float)
+        b[:k] += (self.com0 - pin.centerOfMass(self.fmodel, self.fdata, self.full(b, q)))[:k]
+        return b
+
+    def base_map_jacobians(self, b_a: np.ndarray, q_a: np.ndarray, q: np.ndarray
+                           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Derivatives of :meth:`base_from` ``(b_a, q_a, q)``, each (nb, .), base poses perturbed in their
+        tangent (``pin.integrate``'s local twist): d/d b_a (nb x nb), d/d q_a and d/d q (nb x n).
+
+        Exact: the twist's derivative from ``d(G a)/dq`` at the Gauss points, ``pin.dIntegrate`` for
+        the rotation; the translation follows the centre of mass, ``p = c_0 - R c(q)`` with ``c`` the
+        system's centre of mass in the base frame, so ``dv = [c]x dtheta - (dc/dq) dq``.
+        """
+        d = np.asarray(q, float) - q_a
+        nb, n = self.nb, self.nv
+        Ta, Tq, tau = np.zeros((nb, n)), np.zeros((nb, n)), np.zeros(nb)
+        for sk, wk in zip(*_GAUSS, strict=True):  # the twist of _segment_twist and its derivatives
+            s = (sk + 1) / 2
+            p = q_a + s * d
+            G = self._inertia(p)[0]
+            dGd = self.base_map_derivatives(p, d, np.zeros(nb))[0]
+            Ta += wk / 2 * (-G + (1 - s) * dGd)
+            Tq += wk / 2 * (G + s * dGd)
+            tau += wk / 2 * G @ d
+        Jb = pin.dIntegrate(self.root, b_a, tau, pin.ArgumentPosition.ARG0)
+        Jt = pin.dIntegrate(self.root, b_a, tau, pin.ArgumentPosition.ARG1)
+        qn = self.full(pin.neutral(self.root), q)
+        c = pin.centerOfMass(self.fmodel, self.fdata, qn)
+        C = pin.jacobianCenterOfMass(self.fmodel, self.fdata, qn)[:, nb:]
+        if self.base_spec.kind == "planar":
+            rot, cross, C = slice(2, 3), np.array([[c[1]], [-c[0]]]), C[:2]
+        else:
+            rot, cross = slice(3, 6), pin.skew(c)
+        out = []
+        for Dx in (Jb, Jt @ Ta, Jt @ Tq):
+            D = np.zeros((nb, Dx.shape[1]))
+            D[rot] = Dx[rot]
+            D[: rot.start] = cross @ Dx[rot]
+            out.append(D)
+        out[2][: rot.start] -= C
+        return out[0], out[1], out[2]
+
+    # ---- the ArmModel contract, in the inertial frame --------------------
+    def frame_placement(self, q: np.ndarray) -> pin.SE3:
+        return self.kinematics(q)[0]
+
+    def kinematics(self, q: np.ndarray) -> tuple[pin.SE3, np.ndarray]:
+        """End-effector placement (inertial frame) and the derivative of this model's ``forward`` (m x nv).
+
+        Near the anchor (every joint within ``SHORT`` rad of it: the tracker's IK steps) that is the
+        generalized Jacobian ``J* = J_m + J_b G(q)``, to O(|q - q_a|); farther (a PMKE window's
+        samples) the base's dependence on ``q`` along the segment is differenced (step 1e-6 rad),
+        so that a solver sees the exact derivative of the constraint it solves.
+        """
+        b = self.base_at(q)
+        J6 = pin.computeFrameJacobian(self.fmodel, self.fdata, self.full(b, q), self.fee, _LWA)
+        pin.updateFramePlacement(self.fmodel, self.fdata, self.fee)
+        placement = pin.SE3(self.fdata.oMf[self.fee])
+        if not self._exact_far or np.max(np.abs(np.asarray(q, float) - self.q_anchor)) <= SHORT:
+            B = self._inertia(q)[0]
+        else:
+            B = np.array([self.base_step(self.base_at(q - e), self.base_at(q + e)) / (2 * _FD)
+                          for e in np.eye(self.nv) * _FD]).T
+        J = J6[:, self.nb:] + J6[:, : self.nb] @ B
+        return placement, (J[: self.m] if self.m < 6 else J)
+
+    def base_step(self, b0: np.ndarray, b1: np.ndarray) -> np.ndarray:
+        """``pin.difference`` of two base poses (the twist, own frame of ``b0``), through ``pin.log6`` of the
+        relative placement: a planar pose's difference in Pinocchio reads no rotation off two poses 1e-8 rad
+        apart, and a finite difference of the base needs that angle."""
+        rel = _placement(b0).actInv(_placement(b1))
+        v = pin.log6(rel).vector
+        return v[[0, 1, 5]] if self.base_spec.kind == "planar" else v
+
+    def joint_positions(self, q: np.ndarray) -> np.ndarray:
+        """Positions of the base, every joint origin and the end effector (inertial frame), m."""
+        pin.forwardKinematics(self.fmodel, self.fdata, self.full(self.base_at(q), q))
+        pin.updateFramePlacement(self.fmodel, self.fdata, self.fee)
+        joints = [self.fdata.oMi[j].translation for j in range(1, self.fmodel.njoints)]
+        return np.array(joints + [self.fdata.oMf[self.fee].translation])
+
+    def geometry_configuration(self, q: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
+        """The floating model's configuration at ``q``, the base at ``base`` (default: where the anchor puts it)."""
+        return self.full(self.base_at(q) if base is None else base, q)
+
+    def geometry_velocity_map(self, q: np.ndarray) -> np.ndarray:
+        """The floating model's velocity per unit joint speed: ``(G(q), I)``, (nb + n, n)."""
+        return np.vstack([self.base_velocity_map(q), np.eye(self.nv)])
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """``H*(q)``: the whole system's inertia seen from the joints, kg m^2."""
+        G, H = self._inertia(q)
+        return H[self.nb:, self.nb:] + H[: self.nb, self.nb:].T @ G
+
+    def inertia_derivative(self, q: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``H*(q)`` and ``d(H*(q) a)/dq``, exactly, from one RNEA-derivatives pass of the floating model.
+
+        With ``u = G a`` and ``A = (u, a)``, ``H A = (0, H* a)`` at every q, so with
+        ``D = d(H A)/dq`` at fixed A (RNEA at zero speed and gravity) ``du/dq = -H_b^-1 D_top`` and
+        ``d(H* a)/dq = D_bottom + G^T D_top``.
+        """
+        G, _ = self._inertia(q)
+        a = np.asarray(a, float)
+        D = self._inertia_product_derivative(q, np.concatenate([G @ a, a]))
+        return self.mass_matrix(q), D[self.nb:] + G.T @ D[: self.nb]
+
+    def _inertia_product_derivative(self, q: np.ndarray, A: np.ndarray) -> np.ndarray:
+        """``d(H(q) A)/dq`` at fixed full acceleration A, joint columns only (RNEA derivatives, zero speed)."""
+        qf = self.full(pin.neutral(self.root), q)
+        dtau_dq, _, _ = pin.computeRNEADerivatives(self.fmodel, self.fdata, qf, np.zeros(self.fmodel.nv), A)
+        return dtau_dq[:, self.nb:].copy()
+
+    def base_map_derivatives(self, q: np.ndarray, a: np.ndarray, z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``d(G a)/dq`` (nb, n) and ``d(G^T z)/dq`` (n, n) at fixed ``a`` (n,) and ``z`` (nb,), exactly.
+
+        ``H_b G a + H_bm a = 0`` at every q gives ``d(G a)/dq = -H_b^-1 D_top`` with ``D = d(H (Ga, a))/dq``;
+        ``G^T z = -H_bm^T y``, ``y = H_b^-1 z``, gives ``d(G^T z)/dq = -D'_bottom - G^T D'_top`` with
+        ``D' = d(H (y, 0))/dq``.
+        """
+        G, H = self._inertia(q)
+        Hb = H[: self.nb, : self.nb]
+        D = self._inertia_product_derivative(q, np.concatenate([G @ a, a]))
+        y = np.linalg.solve(Hb, z)
+        D2 = self._inertia_product_derivative(q, np.concatenate([y, np.zeros(self.nv)]))
+        return -np.linalg.solve(Hb, D[: self.nb]), -D2[self.nb:] - G.T @ D2[: self.nb]
+
+    def torques(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Joint torques that give joint accelerations ``a`` with the base free, N m (no gravity).
+
+        The floating model's RNEA ``R(q, (G v, v), (a_b, a))`` with the base's acceleration ``a_b``
+        that leaves it unforced (its rows zero): ``H_b a_b = -r_b``, ``r = R(q, (G v, v), (0, a))``, so
+        the joint rows are ``r_m + H_bm^T a_b = r_m + G^T r_b``.
+        """
+        r = self._rnea(q, v, a)
+        return r[self.nb:] + self._inertia(q)[0].T @ r[: self.nb]
+
+    def base_acceleration(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """The base's acceleration (own frame) at joint speeds ``v`` and accelerations ``a``, zero momentum."""
+        _, H = self._inertia(q)
+        return -np.linalg.solve(H[: self.nb, : self.nb], self._rnea(q, v, a)[: self.nb])
+
+    def _rnea(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        G, _ = self._inertia(q)
+        qf, vf = self.full(pin.neutral(self.root), q), np.concatenate([G @ v, v])
+        return pin.rnea(self.fmodel, self.fdata, qf, vf, np.concatenate([np.zeros(self.nb), a])).copy()
+
+    def torque_derivatives(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, ...]:
+        """:meth:`torques` and its Jacobians ``dtau/dq``, ``dtau/dv``, ``dtau/da`` (= ``H*``), exactly.
+
+        With ``a_b`` implicit in ``R_b = 0``, ``dtau/dx = (G^T, I) dR/dx`` for every x; ``R`` sees ``q``
+        directly and through the base's twist ``G(q) v``, and ``v`` through both twists.
+        """
+        nb = self.nb
+        G, _ = self._inertia(q)
+        qf, vf = self.full(pin.neutral(self.root), q), np.concatenate([G @ v, v])
+        af = np.concatenate([self.base_acceleration(q, v, a), a])
+        dq, dv, _ = (x.copy() for x in pin.computeRNEADerivatives(self.fmodel, self.fdata, qf, vf, af))
+        P = np.hstack([G.T, np.eye(self.nv)])
+        tau = P @ self.fdata.tau
+        dGv = self.base_map_derivatives(q, v, np.zeros(nb))[0]  # its RNEA pass reuses fdata
+        return (tau, P @ (dq[:, nb:] + dv[:, :nb] @ dGv), P @ (dv[:, :nb] @ G + dv[:, nb:]), self.mass_matrix(q))
+
+    def momentum(self, b: np.ndarray, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """The system's linear and angular momentum about its centre of mass (world frame), from
+        Pinocchio's centroidal momentum with the base's twist ``G(q) qd``: (6,), kg m/s and kg m^2/s."""
+        return self.momentum_of_twist(b, q, self._inertia(q)[0] @ qd, qd)
+
+    def momentum_of_twist(self, b: np.ndarray, q: np.ndarray, twist: np.ndarray, qd: np.ndarray) -> np.ndarray:
+        """The system's momentum (as :meth:`momentum`) with a given base twist (its own frame)."""
+        h = pin.computeCentroidalMomentum(self.fmodel, self.fdata, self.full(b, q), np.concatenate([twist, qd]))
+        return np.concatenate([h.linear, h.angular])
+
+    @contextmanager
+    def approximate(self) -> Iterator[None]:
+        """Within: ``kinematics`` gives ``J*`` everywhere, not the segment's exact derivative (cheap: a reach
+        check's Gauss-Newton converges on it all the same)."""
+        self._exact_far, before = False, self._exact_far
+        try:
+            yield
+        finally:
+            self._exact_far = before
+
+    def describe(self) -> dict:
+        out = super().describe()
+        s = self.base_spec
+        out["base"] = {"type": "free", "kind": s.kind, "mass": s.mass, "inertia": s.inertia.tolist(),
+                       "pose": s.pose.tolist()}
+        return out
+
+
+def mounted(arm: pin.Model, root: pin.JointModel, name: str, body: pin.Inertia | None = None
+            ) -> tuple[pin.Model, pin.Model]:
+    """``arm`` on a ``root`` joint carrying ``body`` (Pinocchio's ``appendModel`` adds the arm's root link to
+    it): the root joint alone (pose arithmetic) and the whole model."""
+    base, fid = base_model(root, name, body)
+    return pin.Model(base), pin.appendModel(base, arm, fid, pin.SE3.Identity())
+
+
+def base_model(root: pin.JointModel, name: str, body: pin.Inertia | None = None) -> tuple[pin.Model, int]:
+    """A model of the ``root`` joint alone (carrying ``body``) and the frame an arm is appended at."""
+    base = pin.Model()
+    jid = base.addJoint(0, root, pin.SE3.Identity(), name)
+    if body is not None:
+        base.appendBodyToJoint(jid, body, pin.SE3.Identity())
+    return base, base.addFrame(pin.Frame(name, jid, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+
+
+def _placement(b: np.ndarray) -> pin.SE3:
+    """A base pose (planar x, y, cos, sin; or free-flyer x, y, z and quaternion x, y, z, w) as a placement."""
+    if len(b) == 4:
+        c, s = b[2], b[3]
+        return pin.SE3(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]), np.array([b[0], b[1], 0.0]))
+    return pin.SE3(pin.Quaternion(b[3:7]).toRotationMatrix(), np.asarray(b[:3], float))
+
+
+def body_centre(kind: str, com: np.ndarray, size: tuple[float, float, float]) -> np.ndarray:
+    """Where the base's box sits in the base frame, m: about the body's centre of mass, and for a planar
+    base 5 cm below the arm's plane (the arm rides on top of it, as on a planar testbed's air bearing),
+    so that the box is the body the arm must not strike and the replay draws."""
+    centre = np.asarray(com, float)
+    return centre - [0.0, 0.0, size[2] / 2 + 0.05] if kind == "planar" else centre
+
+
+def xyz_quaternion(base: np.ndarray) -> np.ndarray:
+    """Base poses (K, 4: planar x, y, cos, sin; or K, 7: free-flyer) as position and unit quaternion
+    x, y, z, w, (K, 7), world frame."""
+    if base.shape[1] == 7:
+        return np.array(base, float)
+    half = 0.5 * np.arctan2(base[:, 3], base[:, 2])
+    zero = np.zeros(len(base))
+    return np.column_stack([base[:, 0], base[:, 1], zero, zero, zero, np.sin(half), np.cos(half)])
+
+
+def attitude(base: np.ndarray) -> np.ndarray:
+    """The base's rotation from its first pose, rad, at every pose: a planar base's signed yaw (unwrapped),
+    a free-flyer's angle of ``R_0^T R(t)``."""
+    if base.shape[1] == 4:
+        yaw = np.unwrap(np.arctan2(base[:, 3], base[:, 2]))
+        return yaw - yaw[0]
+    R0 = pin.Quaternion(base[0, 3:7]).toRotationMatrix()
+    return np.array([np.linalg.norm(pin.log3(R0.T @ pin.Quaternion(b[3:7]).toRotationMatrix())) for b in base])
+
+
+def angular_rate(twists: np.ndarray) -> np.ndarray:
+    """The base's angular rate, rad/s, from its twists (K, 3 planar or K, 6 free-flyer, own frame)."""
+    return np.abs(twists[:, 2]) if twists.shape[1] == 3 else np.linalg.norm(twists[:, 3:], axis=1)
+
+
+def is_floating(model: object) -> bool:
+    """Whether a model's base floats (it then has ``advance`` and ``base_at``)."""
+    return isinstance(model, FloatingArm)

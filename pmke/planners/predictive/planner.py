@@ -1,0 +1,200 @@
+"""PMKE: Predictive Minimization of Kinetic Energy (paper Table 1), and its improved form.
+
+Every ``update_interval`` I (s), from the arm's current state at t0:
+
+4-5. solve eq. (4) on the window t0, t0 + dT, ..., t0 + h dT
+     (:class:`~pmke.planners.predictive.window.WindowProblem`, by the structured SQP of
+     :mod:`~pmke.planners.predictive.windowsolve` or by SLSQP, warm-started from the
+     previous prediction) for the predicted configurations;
+6.   fit the prediction spline (:func:`~pmke.planners.predictive.spline.fit_prediction_spline`)
+     through them, matching the arm's velocity and acceleration at t0;
+7.   at each IK step of the interval apply eq. (2) with the null-space vector
+     ``qd0 = (q_prediction(t_{i+1}) - q_i) / dt``;
+8-10. repeat until the time left equals the prediction window h dT; the last
+     steps follow the last prediction.
+
+``method: improved`` (the default) differs in three ways, each measured in
+docs/pmke.md: the step of 7 is taken in the cost's metric (``steering:
+metric``: the tracker minimises ``(dq - dq0)' M (dq - dq0)``, so with no
+prediction it is the inertia-weighted step); the window is longer (h = 6,
+6 s); and the updates go on to the end of the path with the window cut at T
+(``receding_end``), its last span shorter, so the spline's rest at the window's
+end is the path's own rest. Each window still uses the path only up to
+``t0 + h dT``: the planner stays online.
+
+A window whose optimiser fails (or returns an infeasible point) keeps the
+previous prediction; the motion's diagnostics count such windows.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.optimize import Bounds, minimize
+
+from pmke.costs import VelocityMetricCost, get_cost
+from pmke.model.interface import ArmModel, project
+from pmke.paths.curves import TimedPath
+from pmke.planners.base import Planner, run_tracking
+from pmke.planners.motion import Motion
+from pmke.planners.predictive.spline import fit_prediction_spline
+from pmke.planners.predictive.window import WindowProblem
+from pmke.planners.predictive.windowsolve import solve_window
+from pmke.planners.settings import PaperPMKESettings, PMKESettings
+from pmke.planners.tracker import Tracker
+
+SHORTEST_SPAN = 0.25  # receding_end: a window's last span, and the last window, are at least this times dT
+
+
+class PMKE(Planner):
+    """The paper's planner (settings: :class:`~pmke.planners.settings.PMKESettings`, Table 2's defaults)."""
+
+    name = "pmke"
+    Settings = PMKESettings
+    needs_redundancy = True
+
+    def tracker(self, model: ArmModel) -> Tracker:
+        s = self.settings
+        cost = get_cost(s.cost)
+        # costs of the torques have no metric of their own: they steer in the inertia metric
+        metric = cost if isinstance(cost, VelocityMetricCost) else get_cost("kinetic_energy")
+        return super().tracker(model, metric if s.steering == "metric" else None)
+
+    def _plan(self, model: ArmModel, path: TimedPath, q_init: np.ndarray) -> Motion:
+        state = _Predictor(self.settings, model, path)
+        motion = run_tracking(model, path, q_init, self.settings.dt, self.tracker(model), state.secondary,
+                              self.deadline)
+        motion.diagnostics = state.diagnostics()
+        if state.failed:
+            first = state.messages[0] if state.messages else ""
+            motion.trouble.append(("optimiser_failed", f"{state.failed} of {len(state.times_ms)} window optimisations "
+                                                       f"failed and kept the previous prediction (first: {first})"))
+        return motion
+
+
+class PaperPMKE(PMKE):
+    """The paper's PMKE under its own name, so ``pmke compare`` can show it beside the improved one."""
+
+    name = "pmke_paper"
+    Settings = PaperPMKESettings
+
+
+class _Predictor:
+    """The running state of one PMKE plan: current spline, counters, timings."""
+
+    def __init__(self, cfg: PMKESettings, robot: ArmModel, path: TimedPath) -> None:
+        self.cfg, self.robot, self.path = cfg, robot, path
+        self.every = int(round(cfg.update_interval / cfg.dt))
+        self.window = cfg.horizon * cfg.prediction_step
+        # the paper stops updating once the time left is the window; receding_end goes on while a
+        # window of at least dT / 4 is left
+        self.last_start = path.duration - (SHORTEST_SPAN * cfg.prediction_step if cfg.receding_end else self.window)
+        self.spline = None
+        self.pred, self.pred_from = np.zeros((0, robot.nv)), 0
+        self.times_ms: list[float] = []
+        self.failed = self.clearance_dropped = 0
+        self.messages: list[str] = []
+
+    def secondary(self, i: int, q: np.ndarray, qd_hist: np.ndarray) -> np.ndarray | None:
+        dt = self.cfg.dt
+        t = i * dt
+        if i % self.every == 0 and (t <= self.last_start + 1e-9 or self.spline is None):
+            self._update(t, q, qd_hist)
+        if self.spline is None:
+            return None
+        if i - self.pred_from >= len(self.pred):
+            self._evaluate(i)
+        return self.robot.difference(q, self.pred[i - self.pred_from])
+
+    def _evaluate(self, i: int) -> None:
+        """The spline at t_{i+1} .. t_{i+every}, at once (one call, not one per step)."""
+        dt = self.cfg.dt
+        times = np.minimum((i + 1 + np.arange(self.every)) * dt, self.spline.x[-1])
+        self.pred, self.pred_from = self.spline(times), i
+
+    def _update(self, t0: float, q: np.ndarray, qd_hist: np.ndarray) -> None:
+        cfg, robot = self.cfg, self.robot
+        start = time.perf_counter()
+        v0 = qd_hist[-1] if len(qd_hist) else np.zeros(robot.nv)
+        a0 = (qd_hist[-1] - qd_hist[-2]) / cfg.dt if len(qd_hist) > 1 else np.zeros(robot.nv)
+        times = self._window_times(t0)
+        targets = self.path.sample(times[1:])[0]
+        problem = WindowProblem(robot, q, targets, np.diff(times), cfg.cost, v0, a0, cfg.torque_window)
+        z0 = self._warm_start(q, times[1:], targets)
+        res = self._solve(problem, z0)
+        if not res.success and problem.clearance is not None:
+            # the clearance term is the window's preference; where it leaves the window unsolvable, the window
+            # is solved without it and the IK step's dampers alone keep the motion clear
+            problem.clearance = None
+            res = self._solve(problem, z0)
+            self.clearance_dropped += 1
+        feasible = np.all(np.isfinite(res.x)) and np.max(np.abs(problem.constraints(res.x))) < 1e-6
+        if res.success and feasible:
+            knots = problem.configurations(res.x)
+            self.spline = fit_prediction_spline(times, knots, v0, a0)
+            self.pred = self.pred[:0]
+        else:
+            self.failed += 1
+            self.messages.append(f"t0 = {t0:.2f} s: {res.message}")
+        self.times_ms.append((time.perf_counter() - start) * 1e3)
+
+    def _window_times(self, t0: float) -> np.ndarray:
+        """t0, t0 + dT, ..., t0 + h dT; with receding_end cut at T (the last span shorter, at least dT / 4)."""
+        cfg, T = self.cfg, self.path.duration
+        times = t0 + cfg.prediction_step * np.arange(cfg.horizon + 1)
+        if not cfg.receding_end or times[-1] <= T + 1e-9:
+            return times
+        inside = times[1:][times[1:] < T - SHORTEST_SPAN * cfg.prediction_step]
+        return np.concatenate([[t0], inside, [T]])
+
+    def _solve(self, problem: WindowProblem, z0: np.ndarray):
+        """Eq. (4). The limits are rarely active, so solve without them first (by the structured
+        SQP or SLSQP) and, only when that answer breaks one, again by SLSQP with the bounds
+        and speed inequalities."""
+        eq = {"type": "eq", "fun": problem.constraints, "jac": problem.constraints_jacobian}
+        options = {"maxiter": self.cfg.max_iterations, "ftol": 1e-10}
+        res = solve_window(problem, z0, max_iter=min(self.cfg.max_iterations, 40)) \
+            if self.cfg.solver == "newton" else None
+        if res is None or not res.success:  # slsqp, or a hard window: SLSQP from the same start before it fails
+            res = minimize(problem.objective, z0, jac=True, method="SLSQP", constraints=[eq], options=options)
+        lo, hi = problem.bounds()
+        speed = problem.speed_constraints()
+        inside = np.all(res.x >= lo) and np.all(res.x <= hi)
+        if speed is not None:
+            G, b = speed
+            inside = inside and np.all(G @ res.x + b >= 0)
+        if res.success and inside:
+            return res
+        cons = [eq] + ([{"type": "ineq", "fun": lambda z: G @ z + b, "jac": lambda z: G}] if speed else [])
+        return minimize(problem.objective, np.clip(z0, lo, hi), jac=True, method="SLSQP", bounds=Bounds(lo, hi),
+                        constraints=cons, options=options)
+
+    def _warm_start(self, q: np.ndarray, times: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        """Previous prediction at the new sample times; past its end (and at the first window),
+        each sample is the one before projected onto the path, so a start never jumps branch.
+
+        The previous prediction is near the path already and is not projected: the
+        solvers restore the constraints themselves.
+        """
+        end = self.spline.x[-1] if self.spline is not None else -np.inf
+        guesses, prev = [], q
+        for t, x in zip(times, targets, strict=True):
+            if t <= end + 1e-9:
+                prev = self.spline(t)
+            else:
+                prev = project(self.robot, prev, x, iters=10, tol=1e-10)[0]
+            guesses.append(prev)
+        return np.concatenate(guesses)
+
+    def diagnostics(self) -> dict:
+        ms = np.array(self.times_ms) if self.times_ms else np.zeros(1)
+        out = {
+            "updates": len(self.times_ms),
+            "failed_updates": self.failed,
+            **({"clearance_dropped": self.clearance_dropped} if self.clearance_dropped else {}),
+            "update_time_ms": {"mean": float(ms.mean()), "max": float(ms.max())},
+        }
+        if self.messages:
+            out["failed_update_messages"] = self.messages[:10]
+        return out

@@ -1,0 +1,79 @@
+"""Speed benchmark (not a test): PMKE per window and per run, and GLOBAL, against LSV.
+
+Everything is measured side by side in one process, interleaved, and reported as
+medians of ``repeat`` runs, so the ratios hold whatever the machine's speed.
+Targets from the issues: a mean window time of the paper's PMKE at most 10 LSV IK
+steps, a PMKE run at most 1.3 LSV runs, a GLOBAL run at most 20 LSV runs. The
+paper reports about 2.1 ms per window and 0.9 s per run (Matlab with a C optimiser).
+"""
+
+from __future__ import annotations
+
+import statistics
+import time
+from pathlib import Path
+
+from pmke.config.runfile import Config, load_config
+from pmke.planners import make_planner
+
+
+def _timed(fn):
+    start = time.perf_counter()
+    out = fn()
+    return time.perf_counter() - start, out
+
+
+def bench(config: Config | str | Path, repeat: int = 7, with_global: bool = False) -> dict:
+    """Median wall times of LSV, WPINV, the paper's and the improved PMKE, their windows, and
+    optionally GLOBAL (one run), on one config."""
+    cfg = config if isinstance(config, Config) else load_config(config)
+    names = ["lsv", "wpinv", "pmke_paper", "pmke"]
+    planners = {n: make_planner(n, cfg.settings(n)) for n in names}
+    args = (cfg.robot, cfg.path, cfg.q_init)
+    for p in planners.values():
+        p.plan(*args)  # warm caches before timing
+    runs: dict[str, list[float]] = {n: [] for n in names}
+    windows: dict[str, list[float]] = {"pmke_paper": [], "pmke": []}
+    motions = {}
+    for _ in range(repeat):  # interleaved, so all see the same machine load
+        for n, p in planners.items():
+            seconds, motions[n] = _timed(lambda p=p: p.plan(*args))
+            runs[n].append(seconds)
+            if n in windows:
+                windows[n].append(motions[n].diagnostics["update_time_ms"]["mean"])
+    med = statistics.median
+    steps = len(motions["lsv"].t) - 1
+    out = {
+        "config": cfg.name, "repeat": repeat, "steps": steps,
+        "run_s": {n: med(v) for n, v in runs.items()},
+        "over_lsv": {n: med(a / b for a, b in zip(v, runs["lsv"], strict=True)) for n, v in runs.items()},
+        "window_ms": {n: med(v) for n, v in windows.items()},
+        "window_over_lsv_step": {n: med(w * 1e-3 / (t / steps) for w, t in zip(v, runs["lsv"], strict=True))
+                                 for n, v in windows.items()},
+        "updates": {n: motions[n].diagnostics["updates"] for n in windows},
+    }
+    if with_global:
+        seconds, _ = _timed(lambda: make_planner("global", cfg.settings("global")).plan(*args))
+        lsv_s, _ = _timed(lambda: planners["lsv"].plan(*args))
+        out["global_s"], out["global_over_lsv"] = seconds, seconds / lsv_s
+    return out
+
+
+def format_bench(b: dict) -> str:
+    goal = lambda ok, text: f"[{'meets' if ok else 'misses'} goal: {text}]"  # noqa: E731
+    r, w = b["over_lsv"], b["window_over_lsv_step"]
+    lines = [
+        f"benchmark on {b['config']} (median of {b['repeat']} interleaved runs, {b['steps']} IK steps)",
+        f"  LSV run {b['run_s']['lsv']:.3f} s ({1e3 * b['run_s']['lsv'] / b['steps']:.3f} ms per IK step); "
+        f"WPINV run {b['run_s']['wpinv']:.3f} s ({r['wpinv']:.2f} LSV runs)",
+    ]
+    for n, label in (("pmke_paper", "paper PMKE"), ("pmke", "improved PMKE")):
+        lines.append(f"  {label}: window {b['window_ms'][n]:.2f} ms = {w[n]:.1f} LSV IK steps "
+                     f"({b['updates'][n]} windows); run {b['run_s'][n]:.3f} s = {r[n]:.2f} LSV runs")
+    lines.append(f"  paper PMKE window {goal(w['pmke_paper'] <= 10, 'at most 10 LSV IK steps')}; "
+                 f"paper PMKE run {goal(r['pmke_paper'] <= 1.3, 'at most 1.3 LSV runs')}; "
+                 f"improved PMKE run {goal(r['pmke'] <= 1.3, 'at most 1.3 LSV runs')}")
+    if "global_s" in b:
+        lines.append(f"  GLOBAL run {b['global_s']:.2f} s = {b['global_over_lsv']:.1f} LSV runs "
+                     f"{goal(b['global_over_lsv'] <= 20, 'at most 20')}")
+    return "\n".join(lines)
