@@ -19,8 +19,34 @@ import pytest  # noqa: E402
 
 import pmke  # noqa: E402
 from pmke.cli.main import main  # noqa: E402
+from pmke.planners import clock  # noqa: E402
 
 from helpers import ARMS, PAPER, URDF  # noqa: E402
+
+
+@pytest.fixture(autouse=True)
+def planners_clock_stands_still(monkeypatch):
+    """No verdict depends on the machine's speed: the planners' time limits read a clock that never moves
+    (GLOBAL then runs its whole search however loaded the machine). The tests of ``time_limit`` itself
+    inject a clock that advances per read (``budget_clock``)."""
+    monkeypatch.setattr(clock, "now", lambda: 0.0)
+
+
+@pytest.fixture
+def budget_clock(monkeypatch):
+    """``budget_clock(step)``: the planners' clock advances ``step`` s at every read, so a time limit of T s
+    is a budget of T / step reads; returns the clock, whose ``reads`` count them."""
+
+    def install(step: float):
+        def now() -> float:
+            now.reads += 1
+            return now.reads * step
+
+        now.reads = 0
+        monkeypatch.setattr(clock, "now", now)
+        return now
+
+    return install
 
 
 @cache

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
@@ -73,29 +71,25 @@ def test_bad_time_limit_is_a_config_error(config):
         pmke.GlobalSettings(time_limit=-1)
 
 
-def test_a_time_limit_too_short_for_any_start_is_one_clear_error_in_time(config):
+def test_a_time_limit_too_short_for_any_start_is_one_clear_error_in_time(config, budget_clock):
     from pmke.planners import GlobalOptimum, GlobalSettings
 
     cfg = config("sim1")
-    began = time.perf_counter()
+    clock = budget_clock(0.001)  # every read of the planners' clock: 1 ms, so 0.05 s is 50 reads
     with pytest.raises(pmke.PlannerError, match="time limit ran out before any start tracked the whole path"):
         GlobalOptimum(GlobalSettings(time_limit=0.05)).plan(cfg.robot, cfg.path, cfg.q_init)
-    assert time.perf_counter() - began <= 1.1 * 0.05 + 0.02  # the path's own sampling before the clock starts
+    assert clock.reads * 0.001 <= 1.1 * 0.05
 
 
-@pytest.mark.parametrize("limit", [1.0, 3.0])
-def test_global_stops_within_ten_percent_of_its_time_limit(config, limit):
-    """A 5000-step path that takes GLOBAL far longer than the limit: it stops in time, and says so."""
+def test_global_stops_within_ten_percent_of_its_time_limit(config, budget_clock):
+    """A 5000-step path that takes GLOBAL far longer than the limit: it stops in time on its clock, and says
+    so. The clock advances 1 ms per read, so the limit is a budget of reads, the same on any machine."""
+    limit = 1.0
     cfg = config("sim1")
     long = pmke.config_from_dict({"robot": cfg.data["robot"], "path": cfg.data["path"],
                                   "planner": {"dt": 0.002, "global": {"time_limit": limit}}})
-    began = time.perf_counter()
-    try:
-        r = pmke.plan(long, "global")
-    except pmke.PlannerError as exc:  # a loaded machine: not even one start tracked the path in time
-        assert "time limit" in str(exc)
-    else:
-        assert r.wall_time <= 1.1 * limit
-        assert r.status == "time_limit" and "time limit" in r.status_reason
-        assert r.metrics["max_tracking_error"] < 1e-6
-    assert time.perf_counter() - began <= 1.1 * limit + 1.0  # plus pmke.plan's metrics and checks
+    clock = budget_clock(1e-3)
+    r = pmke.plan(long, "global")
+    assert clock.reads * 1e-3 <= 1.1 * limit
+    assert r.status == "time_limit" and "time limit" in r.status_reason
+    assert r.metrics["max_tracking_error"] < 1e-6

@@ -12,7 +12,6 @@ the Jacobian was near-singular.
 
 from __future__ import annotations
 
-import time
 from abc import ABC, abstractmethod
 from collections.abc import Callable
 from typing import ClassVar
@@ -24,6 +23,7 @@ from pmke.exceptions import PlannerError
 from pmke.model.floating import is_floating
 from pmke.model.interface import ArmModel, redundancy
 from pmke.paths.curves import TimedPath
+from pmke.planners import clock
 from pmke.planners.motion import Motion
 from pmke.planners.settings import TrackerSettings
 from pmke.planners.tracker import StepResult, Tracker
@@ -54,7 +54,7 @@ class Planner(ABC):
         if type(settings) is not self.Settings:
             raise TypeError(f"planner {self.name} takes {self.Settings.__name__}, not {type(settings).__name__}")
         self.settings, self.progress = settings, progress
-        self.deadline: float | None = None  # time.perf_counter() value past which plan() stops (DeadlineReached)
+        self.deadline: float | None = None  # clock.now() value past which plan() stops (DeadlineReached)
 
     @classmethod
     def supports(cls, model: ArmModel) -> str | None:
@@ -94,7 +94,7 @@ def run_tracking(
 
     ``secondary(i, q_i, qd_history)`` returns ``dq0`` for step i (or None);
     ``qd_history`` holds the velocities of the steps done so far. Past ``deadline``
-    (a ``time.perf_counter()`` value) it raises :class:`DeadlineReached`.
+    (a :func:`pmke.planners.clock.now` value) it raises :class:`DeadlineReached`.
     """
     n_steps = path.steps(dt)
     t = np.arange(n_steps + 1) * dt
@@ -112,7 +112,7 @@ def run_tracking(
     singular_time = None
     try:
         for i in range(n_steps):
-            if deadline is not None and i % _CHECK_EVERY == 0 and time.perf_counter() > deadline:
+            if deadline is not None and i % _CHECK_EVERY == 0 and clock.now() > deadline:
                 raise DeadlineReached(f"stopped by the deadline at t = {t[i]:g} s of {t[-1]:g} s")
             dq0 = secondary(i, q[i], qd[:i]) if secondary else None
             # from rest, to rest: the previous step (none before the first) and the steps left

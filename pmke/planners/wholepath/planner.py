@@ -25,7 +25,6 @@ coarse cost before and after polishing.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 
 import numpy as np
@@ -36,6 +35,7 @@ from pmke.exceptions import PlannerError
 from pmke.model.floating import is_floating
 from pmke.model.interface import ArmModel, redundancy
 from pmke.paths.curves import TimedPath
+from pmke.planners import clock
 from pmke.planners.base import DeadlineReached, Planner, Tracker, run_tracking
 from pmke.planners.motion import Motion
 from pmke.planners.predictive.planner import PMKE
@@ -75,7 +75,7 @@ class _Run:
                  report: Callable[[str], None] | None) -> None:
         self.cfg, self.robot, self.path, self.q_init, self.report = cfg, robot, path, q_init, report
         self.cost = get_cost(cfg.cost)
-        self.t0 = time.perf_counter()
+        self.t0 = clock.now()
         self.N = path.steps(cfg.dt)
         self.t = np.arange(self.N + 1) * cfg.dt
         self.x_ref = path.sample(self.t)[0]
@@ -104,7 +104,7 @@ class _Run:
         return PathProblem(self.robot, x_ref, dts, self.cost)
 
     def say(self, msg: str, force: bool = False) -> None:
-        now = time.perf_counter()
+        now = clock.now()
         if self.report and (force or now - self._last_report >= 2.0):
             self._last_report = now
             self.report(f"[{now - self.t0:5.1f} s] {msg}")
@@ -201,9 +201,9 @@ class _Run:
                 self.fallback = self.full_starts[-1]
         Q = np.array(Q[self.idx] if len(Q) == self.N + 1 else Q, float)
         Q[0] = self.q_init
-        began = time.perf_counter()
+        began = clock.now()
         Q, ok = P.project(Q)
-        self.row_time = max(self.row_time, (time.perf_counter() - began) / len(Q))
+        self.row_time = max(self.row_time, (clock.now() - began) / len(Q))
         if not ok or not np.all(np.isfinite(Q)):
             self.notes.append(f"start {name}: could not be projected onto the path")
             return
@@ -232,7 +232,7 @@ class _Run:
         initial: dict[str, float] = {}
         polished: dict[str, float] = {}
         for name, make in self.starts():
-            if time.perf_counter() > self.until:
+            if clock.now() > self.until:
                 self.notes.append(f"time limit reached before start {name}")
                 break
             try:
@@ -261,7 +261,7 @@ class _Run:
         results = []
         for name, Qc in self._finalists():
             # the projection onto the full grid is not interruptible: start it only if it fits
-            if time.perf_counter() + 1.5 * self.row_time * (self.N + 1) > self.deadline:
+            if clock.now() + 1.5 * self.row_time * (self.N + 1) > self.deadline:
                 self.notes.append(f"time limit reached before the full-grid polish of start {name}")
                 break
             Q0, ok = fine.project(CubicSpline(self.t[self.idx], Qc, axis=0)(self.t)) if self.k > 1 else (Qc, True)
@@ -300,7 +300,7 @@ class _Run:
             info["notes"] = self.notes
         motion = self._motion(Q, info, fine)
         motion.trouble = trouble
-        motion.diagnostics["optimisation_time_s"] = time.perf_counter() - self.t0
+        motion.diagnostics["optimisation_time_s"] = clock.now() - self.t0
         return motion
 
     def _best_valid_start(self, fine: PathProblem) -> tuple[str, np.ndarray] | None:
@@ -327,9 +327,9 @@ class _Run:
     def _assembly_time(self) -> float:
         """Seconds :meth:`_motion` will take on the full grid, from a few samples timed now (with a margin)."""
         rows = min(16, self.N + 1)
-        began = time.perf_counter()
+        began = clock.now()
         self._kinematics(np.tile(self.q_init, (rows, 1)))
-        return 2.0 * (time.perf_counter() - began) * (self.N + 1) / rows + 0.01
+        return 2.0 * (clock.now() - began) * (self.N + 1) / rows + 0.01
 
     def _kinematics(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Task vectors and smallest singular values of the Jacobian at every row of Q."""

@@ -12,7 +12,6 @@ energy ``dq^T (M_a + M_b) dq / (4 h)``, J s. GLOBAL uses the answer as one start
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 
 import numpy as np
@@ -21,6 +20,7 @@ from scipy.spatial import cKDTree
 from pmke.costs import VelocityMetricCost
 from pmke.model.collision import avoided
 from pmke.model.interface import ArmModel, project
+from pmke.planners import clock
 
 
 def null_vector(J: np.ndarray) -> np.ndarray:
@@ -126,7 +126,7 @@ def dp_sweep(model: ArmModel, cost: VelocityMetricCost, tk: np.ndarray, xk: np.n
     parents, layers = [], [prev]
     for k in range(1, len(tk)):
         live = prev[np.isfinite(value)]
-        if time.perf_counter() > deadline or len(live) == 0:
+        if clock.now() > deadline or len(live) == 0:
             return None
         seed_pts = np.vstack([live[:: max(1, len(live) // seeds)], rng.uniform(lo, hi, size=(seeds // 3, len(lo)))])
         nodes = clear_nodes(model, self_motion_nodes(model, xk[k], seed_pts, lo, hi, step))

@@ -28,7 +28,6 @@ that breaks a limit is never reported as converged.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -38,6 +37,7 @@ from scipy.linalg import solveh_banded
 from pmke.costs import Cost, TorqueCost, get_cost, integral, sample_terms, stage_derivatives_rows
 from pmke.model.collision import avoided
 from pmke.model.interface import ArmModel, project, project_rows
+from pmke.planners import clock
 from pmke.planners.penalty import ClearancePenalty, LimitPenalty
 
 _FD = 1e-6  # finite-difference step for second derivatives, rad
@@ -195,13 +195,13 @@ class PathProblem:
         converged, message = False, "iteration limit"
         last = 0.0  # the previous iteration's duration: no iteration starts that would end past the deadline
         while it < max_iter:
-            began = time.perf_counter()
+            began = clock.now()
             if began + last > deadline:
                 message = "time limit"
                 break
             it += 1
             trial = self._damped_step(Q, F, mu, tol)
-            last = time.perf_counter() - began
+            last = clock.now() - began
             if trial is None:
                 converged, message = True, "converged"
                 break
