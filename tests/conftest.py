@@ -21,7 +21,7 @@ import pmke  # noqa: E402
 from pmke.cli.main import main  # noqa: E402
 from pmke.planners import clock  # noqa: E402
 
-from helpers import ARMS, PAPER, URDF  # noqa: E402
+from helpers import ARMS, PAPER, URDF, BudgetClock  # noqa: E402
 
 
 @pytest.fixture(autouse=True)
@@ -34,17 +34,13 @@ def planners_clock_stands_still(monkeypatch):
 
 @pytest.fixture
 def budget_clock(monkeypatch):
-    """``budget_clock(step)``: the planners' clock advances ``step`` s at every read, so a time limit of T s
-    is a budget of T / step reads; returns the clock, whose ``reads`` count them."""
+    """``budget_clock(step)``: the planners' clock becomes a :class:`helpers.BudgetClock` advancing ``step`` s
+    per read (a time limit is then a budget of reads); returns it, its ``reads`` counted."""
 
-    def install(step: float):
-        def now() -> float:
-            now.reads += 1
-            return now.reads * step
-
-        now.reads = 0
-        monkeypatch.setattr(clock, "now", now)
-        return now
+    def install(step: float) -> BudgetClock:
+        c = BudgetClock(step)
+        monkeypatch.setattr(clock, "now", c)
+        return c
 
     return install
 

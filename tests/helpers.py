@@ -11,6 +11,7 @@ import os
 import shutil
 import subprocess
 import tempfile
+from contextlib import contextmanager
 from functools import cache
 from pathlib import Path
 
@@ -22,6 +23,7 @@ from matplotlib.image import imread
 import pmke
 from pmke.model.floating import BaseSpec, FloatingArm
 from pmke.model.registry import robots_dir
+from pmke.planners import clock
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "configs" / "paper"
@@ -99,13 +101,29 @@ CONFIGS = sorted(p.stem for p in SPACE.glob("*.yaml"))
 
 
 @cache
-def space_config(name: str) -> pmke.Config:
-    return pmke.load_config(SPACE / f"{name}.yaml")
+def space_config(name: str, small: bool = False) -> pmke.Config:
+    """A configs/space run; ``small``: the same on GLOBAL's small problem (:func:`small_raw`)."""
+    path = SPACE / f"{name}.yaml"
+    if not small:
+        return pmke.load_config(path)
+    return pmke.config_from_dict(small_raw(path), base=path.parent, source=path)
 
 
 @cache
-def space_plan(name: str, planner: str) -> pmke.Result:
-    return pmke.plan(space_config(name), planner)
+def space_plan(name: str, planner: str, small: bool = False) -> pmke.Result:
+    return pmke.plan(space_config(name, small), planner)
+
+
+def small_raw(path: Path, dt: float = 0.05, random_starts: int | None = 0) -> dict:
+    """The run file at ``path`` as a mapping, made a small problem for GLOBAL: the same arm, path and
+    settings on a coarser IK step ``dt`` (s; 200 samples of a 10 s path, not 1000) and ``random_starts``
+    random starts (None: the file's; GLOBAL still polishes every planner's motion). For checks that hold
+    on any problem."""
+    raw = yaml.safe_load(path.read_text())
+    raw.setdefault("planner", {})["dt"] = dt
+    if random_starts is not None:
+        raw["planner"]["global"] = {**raw["planner"].get("global", {}), "random_starts": random_starts}
+    return raw
 
 
 # Headless Chromium from Debian's packages, when installed.
@@ -147,7 +165,7 @@ IIWA_LINE = {"robot": {"task": "xyz", "q_init": [0.0, 0.6, 0.0, -1.3, 0.0, 0.9, 
 BUDGETS = [pytest.param("panda_line", 8_000_000, id="panda"),
            pytest.param("iiwa", 5_000_000, id="iiwa", marks=pytest.mark.skipif(
                IIWA_URDF is None, reason="no KUKA iiwa: set PMKE_THIRD_PARTY_URDFS to pybullet_data")),
-           pytest.param("ur5_line", 5_000_000, id="ur5")]
+           pytest.param("ur5_line", 5_000_000, id="ur5", marks=pytest.mark.slow)]
 
 
 def three_planner_folders(config, arm: str, base: Path) -> list[Path]:
@@ -165,3 +183,27 @@ def with_ctrl_c() -> None:
     import signal
 
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+class BudgetClock:
+    """A clock for the planners' time limits (:mod:`pmke.planners.clock`) that advances ``step`` s at every
+    read: a time limit of T s is then a budget of about T / step reads, the same on any machine."""
+
+    def __init__(self, step: float) -> None:
+        self.step, self.reads = step, 0
+
+    def __call__(self) -> float:
+        self.reads += 1
+        return self.reads * self.step
+
+
+@contextmanager
+def clock_budget(step: float):
+    """``with clock_budget(step) as c:`` the planners read a :class:`BudgetClock` (for hypothesis examples,
+    where a function-scoped fixture would carry one example's reads into the next)."""
+    c, old = BudgetClock(step), clock.now
+    clock.now = c
+    try:
+        yield c
+    finally:
+        clock.now = old

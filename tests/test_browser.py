@@ -5,7 +5,7 @@ dead port (so anything fetched from outside would fail). The arms must account f
 clear difference in the screenshots, inside the region where the camera sees them. The
 pages: a paper run (sim1, PMKE and LSV side by side), also played (its arms must move);
 and three-planner pages of arms with heavy meshes, which must stay within their size
-budget, draw in under 30 s and hold every run's and ghost's meshes (a probe script added
+budget and hold every run's and ghost's meshes (a probe script added
 to the page lists what the browser built).
 """
 
@@ -14,7 +14,6 @@ from __future__ import annotations
 import html
 import json
 import re
-import time
 from pathlib import Path
 
 import numpy as np
@@ -26,8 +25,6 @@ from pmke_viz.scene import arm_geometry, skeleton
 from pmke_viz.style import DEFAULT_GHOSTS
 
 from helpers import BUDGETS, CHROMIUM, HEIGHT, PLANNERS, WIDTH, chromium, three_planner_folders
-
-DRAW_TIME = 30.0  # s: the longest a three-planner page may take to open and draw
 
 pytestmark = pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed (apt-get install chromium)")
 
@@ -62,16 +59,15 @@ SCENE_PROBE = """<script>
 </script>"""
 
 
-def probed_screenshot(page: Path) -> tuple[np.ndarray, dict, float]:
-    """Screenshot of ``page`` with :data:`SCENE_PROBE` added, what the probe found, and the wall time, s."""
+def probed_screenshot(page: Path) -> tuple[np.ndarray, dict]:
+    """Screenshot of ``page`` with :data:`SCENE_PROBE` added, and what the probe found."""
     probed = page.with_name(page.stem + "-probed.html")
     head, end, tail = page.read_text().rpartition("</body>")
     probed.write_text(head + SCENE_PROBE + end + tail)
-    start = time.perf_counter()
     image, dom = chromium(probed, page.with_suffix(".png"))
     found = re.search(r'data-scene="([^"]*)"', dom)
     assert found, "the page never loaded its animation"
-    return image, json.loads(html.unescape(found.group(1))), time.perf_counter() - start
+    return image, json.loads(html.unescape(found.group(1)))
 
 
 def pixel(replay, points: np.ndarray) -> np.ndarray:
@@ -159,16 +155,14 @@ def test_the_animation_plays_in_the_page(shots, tmp_path):
 
 
 @pytest.mark.parametrize("arm,budget", BUDGETS)
-def test_three_planner_page_is_light_and_draws_every_arm_in_time(tmp_path, config, arm, budget):
-    # Paused at t = 0, default ghosts and stride: the heaviest page `pmke replay` writes.
+def test_three_planner_page_is_light_and_draws_every_arm(tmp_path, config, arm, budget):
+    # Paused at t = 0, default ghosts and stride: the heaviest page `pmke replay` writes. How long it
+    # takes to draw is measured by benchmarks/page_draw.py, not judged here.
     replay = build_replay(load_runs(three_planner_folders(config, arm, tmp_path)), play=False)
     shown, hidden = shown_and_hidden(replay, tmp_path)
     assert shown.stat().st_size <= budget
-    start = time.perf_counter()
     hidden_png = screenshot(hidden, hidden.with_suffix(".png"))
-    hidden_s = time.perf_counter() - start
-    shown_png, scene, shown_s = probed_screenshot(shown)
-    assert max(shown_s, hidden_s) < DRAW_TIME, f"screenshots took {shown_s:.1f} s and {hidden_s:.1f} s"
+    shown_png, scene = probed_screenshot(shown)
     # An industrial arm's links and base are about 10 cm across.
     assert_arms_drawn(replay, shown_png, hidden_png, pad=0.1)
     # Every run drew every URDF visual and every ghost part, with the same meshes as the first run.

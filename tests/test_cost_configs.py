@@ -13,12 +13,24 @@ from helpers import ROOT
 COSTS_DIR = ROOT / "configs" / "costs"
 CONFIGS = sorted(p.stem for p in COSTS_DIR.glob("*.yaml"))
 PLANNERS = ("lsv", "wpinv", "pmke", "global")
+# GLOBAL takes 1.5-4 min on the Panda under torque and the UR5 under electrical energy: the slow set, with
+# sim 2 under electrical energy; sim 1 under torque stays in the default suite.
+HEAVY = {"panda_line_torque", "ur5_line_electrical", "sim2_electrical"}
+BY_WEIGHT = [pytest.param(n, marks=pytest.mark.slow) if n in HEAVY else n for n in CONFIGS]
 
 
 @cache
-def _results(name: str) -> tuple[str, dict[str, pmke.Result]]:
-    cfg = pmke.load_config(COSTS_DIR / f"{name}.yaml")
-    return cfg.settings("global").cost, {p: pmke.plan(cfg, p) for p in PLANNERS}
+def _config(name: str) -> pmke.Config:
+    return pmke.load_config(COSTS_DIR / f"{name}.yaml")
+
+
+@cache
+def _plan(name: str, planner: str) -> pmke.Result:
+    return pmke.plan(_config(name), planner)
+
+
+def _results(name: str, planners: tuple[str, ...] = PLANNERS) -> tuple[str, dict[str, pmke.Result]]:
+    return _config(name).settings("global").cost, {p: _plan(name, p) for p in planners}
 
 
 def test_there_are_torque_and_electrical_configs_with_and_without_gravity():
@@ -28,7 +40,7 @@ def test_there_are_torque_and_electrical_configs_with_and_without_gravity():
     assert 0.0 in gravity and 9.81 in gravity
 
 
-@pytest.mark.parametrize("name", CONFIGS)
+@pytest.mark.parametrize("name", BY_WEIGHT)
 def test_global_is_at_or_below_every_planner_in_the_chosen_cost(name):
     cost, results = _results(name)
     assert results["global"].ok, results["global"].status_reason
@@ -40,8 +52,8 @@ def test_global_is_at_or_below_every_planner_in_the_chosen_cost(name):
         assert r.metrics["costs"]["kinetic_energy"] == r.metrics["kinetic_energy_integral"]
 
 
-@pytest.mark.parametrize("name", CONFIGS)
+@pytest.mark.parametrize("name", BY_WEIGHT)
 def test_pmke_spends_less_than_lsv_in_the_chosen_cost(name):
-    cost, results = _results(name)
+    cost, results = _results(name, ("lsv", "pmke"))
     assert results["pmke"].ok, results["pmke"].status_reason
     assert results["pmke"].metrics["costs"][cost] < results["lsv"].metrics["costs"][cost]

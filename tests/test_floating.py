@@ -114,6 +114,8 @@ def test_generalized_jacobian_is_the_derivative_of_the_integrated_end_effector(n
 
 
 FREE_PLANNERS = ("lsv", "wpinv", "pmke")
+# The planar base and the free-flyer in the default suite; the other free-base configs in the slow set.
+BY_WEIGHT = [n if n in ("sim1_free", "panda_free") else pytest.param(n, marks=pytest.mark.slow) for n in CONFIGS]
 
 
 def _space_raw(name: str = "sim1_free") -> dict:
@@ -133,8 +135,12 @@ def _free_run(tmp_path, edit, name: str = "sim1_free"):
     return path
 
 
-@pytest.mark.parametrize("name", CONFIGS)
-@pytest.mark.parametrize("planner", FREE_PLANNERS)
+# In the default suite: every planner on the planar base, LSV on the free-flyer; the rest in the slow set.
+MOMENTUM = [pytest.param(n, p, id=f"{p}-{n}", marks=() if n == "sim1_free" or (n, p) == ("panda_free", "lsv")
+                         else pytest.mark.slow) for n in CONFIGS for p in FREE_PLANNERS]
+
+
+@pytest.mark.parametrize("name,planner", MOMENTUM)
 def test_momentum_is_conserved_and_the_centre_of_mass_stays(name, planner):
     r = space_plan(name, planner)
     assert r.ok, r.status_reason
@@ -154,7 +160,7 @@ def test_momentum_is_conserved_and_the_centre_of_mass_stays(name, planner):
     assert r.metrics["base"]["attitude_change"] > 0  # the base does react
 
 
-@pytest.mark.parametrize("name", CONFIGS)
+@pytest.mark.parametrize("name", BY_WEIGHT)
 def test_pmke_spends_less_than_lsv_on_a_free_base(name):
     assert space_plan(name, "pmke").ok, space_plan(name, "pmke").status_reason
     cost = space_config(name).settings("pmke").cost  # the run's own cost: kinetic energy, or the torques

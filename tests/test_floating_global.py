@@ -7,12 +7,13 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 import pytest
+import yaml
 
 import pmke
 from pmke.model.floating import BaseSpec, FloatingArm
 from pmke.planners.wholepath.floatpath import FloatingPathProblem
 
-from helpers import CONFIGS, ROOT, SPACE, space_config, space_plan
+from helpers import CONFIGS, ROOT, SPACE, small_raw, space_config, space_plan
 
 LOCAL = ("lsv", "wpinv", "pmke")
 
@@ -40,24 +41,31 @@ def test_base_map_jacobians_are_the_derivatives_of_the_base_map(name):
     assert np.max(np.abs(Aq)) > 0.1  # the base does follow the joints
 
 
-@pytest.mark.parametrize("name", CONFIGS)
-def test_global_on_a_free_base_conserves_momentum_and_is_at_or_below_every_planner(name):
-    g = space_plan(name, "global")
+# The planar base on GLOBAL's small problem (200 samples, no random starts) in the default suite; the
+# free-flyer's small problem and every config at full length in the slow set.
+RUNS = ([pytest.param("sim1_free", True, id="sim1_free-small"),
+         pytest.param("panda_free", True, id="panda_free-small", marks=pytest.mark.slow)]
+        + [pytest.param(n, False, id=n, marks=pytest.mark.slow) for n in CONFIGS])
+
+
+@pytest.mark.parametrize("name,small", RUNS)
+def test_global_on_a_free_base_conserves_momentum_and_is_at_or_below_every_planner(name, small):
+    g = space_plan(name, "global", small)
     assert g.ok, g.status_reason
-    cfg = space_config(name)  # after the plan, kinematics see the base where it began
+    cfg = space_config(name, small)  # after the plan, kinematics see the base where it began
     np.testing.assert_allclose(cfg.robot.forward(cfg.q_init), cfg.path.sample(np.array([0.0]))[0][0], atol=1e-12)
     assert g.metrics["base"]["max_momentum_deviation"] < 1e-9
     assert g.metrics["base"]["max_momentum_deviation_integrated"] < 1e-3
-    robot, m = space_config(name).robot, g.motion
+    robot, m = cfg.robot, g.motion
     data = robot.fmodel.createData()
     com = np.array([pin.centerOfMass(robot.fmodel, data, robot.full(b, q)) for b, q in zip(m.base, m.q,
                                                                                             strict=True)])
     k = 2 if robot.base_spec.kind == "planar" else 3
     np.testing.assert_allclose(com[:, :k], np.broadcast_to(com[0, :k], com[:, :k].shape), rtol=0, atol=1e-12)
     assert g.metrics["max_tracking_error"] < 1e-6  # on the inertial path
-    cost = space_config(name).settings("global").cost  # the run's own cost: kinetic energy, or the torques
+    cost = cfg.settings("global").cost  # the run's own cost: kinetic energy, or the torques
     for planner in LOCAL:
-        other = space_plan(name, planner)
+        other = space_plan(name, planner, small)
         assert other.ok, other.status_reason
         assert g.metrics["costs"][cost] <= other.metrics["costs"][cost], planner
 
@@ -65,7 +73,7 @@ def test_global_on_a_free_base_conserves_momentum_and_is_at_or_below_every_plann
 def test_global_optimum_on_a_free_base_is_not_lowered_by_feasible_perturbations():
     """Smooth joint bumps in mid-motion, put back on the path with the base integrated along them: none is
     cheaper than GLOBAL's motion (a constrained local minimum)."""
-    cfg, g = space_config("sim1_free"), space_plan("sim1_free", "global")
+    cfg, g = space_config("sim1_free", True), space_plan("sim1_free", "global", True)
     m = g.motion
     robot = cfg.robot
     robot.start(cfg.q_init)
@@ -86,8 +94,8 @@ def test_global_optimum_on_a_free_base_is_not_lowered_by_feasible_perturbations(
 
 
 def test_global_on_a_base_a_billion_times_heavier_is_global_on_a_fixed_base():
-    cfg = space_config("sim1_free")
-    fixed = pmke.plan(pmke.load_config(ROOT / "configs" / "paper" / "sim1.yaml"), "global")
+    cfg, paper = space_config("sim1_free", True), ROOT / "configs" / "paper" / "sim1.yaml"
+    fixed = pmke.plan(pmke.config_from_dict(small_raw(paper), base=paper.parent), "global")
     spec = cfg.robot.base_spec
     heavy = FloatingArm(cfg.robot.arm, BaseSpec(spec.kind, spec.mass * 1e9, spec.inertia * 1e9, spec.com, spec.size,
                                                 spec.pose))
@@ -98,7 +106,10 @@ def test_global_on_a_base_a_billion_times_heavier_is_global_on_a_fixed_base():
 
 
 def test_pmke_run_global_on_a_free_base_writes_the_base(cli, tmp_path):
-    proc = cli("run", str(SPACE / "sim1_free.yaml"), "--planner", "global", "--out", str(tmp_path / "o"))
+    raw = small_raw(SPACE / "sim1_free.yaml")
+    raw["robot"]["urdf"] = str(ROOT / "robots" / "space3dof.urdf")
+    (tmp_path / "run.yaml").write_text(yaml.safe_dump(raw))
+    proc = cli("run", str(tmp_path / "run.yaml"), "--planner", "global", "--out", str(tmp_path / "o"))
     assert proc.returncode == 0, proc.stderr
     meta, arrays = pmke.load_result(tmp_path / "o")
     assert meta["status"] == "ok", meta["status_reason"]

@@ -15,7 +15,8 @@ def _energies(name, result):
     return {p: result(name, p).kinetic_energy_integral for p in ("lsv", "pmke", "global")}
 
 
-@pytest.mark.parametrize("sim", list(PAPER_RATIO))
+@pytest.mark.parametrize("sim", [s if s in ("sim1", "sim2") else pytest.param(s, marks=pytest.mark.slow)
+                                 for s in PAPER_RATIO])
 def test_global_is_below_pmke_below_lsv_and_tracks(sim, result):
     e = _energies(sim, result)
     assert e["global"] <= e["pmke"] <= e["lsv"]

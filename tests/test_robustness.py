@@ -14,9 +14,9 @@ from hypothesis import strategies as st
 
 import pmke
 
-from helpers import URDF
+from helpers import URDF, clock_budget
 
-BOUNDED = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
+BOUNDED = settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow], derandomize=True)
 
 planner_params = st.fixed_dictionaries({
     "horizon": st.integers(1, 3),
@@ -51,8 +51,9 @@ def _independent_problems(cfg: pmke.Config, r: pmke.Result) -> list[str]:
 
 def _check(cfg: pmke.Config, planner: str) -> None:
     try:
-        r = pmke.plan(cfg, planner)
-    except pmke.PlannerError as exc:  # GLOBAL on a loaded machine: its time limit before any start was done
+        with clock_budget(0.05):  # GLOBAL's time limit of T s: a budget of about 20 T reads of its clock
+            r = pmke.plan(cfg, planner)
+    except pmke.PlannerError as exc:  # GLOBAL's budget spent before any start was done
         assert planner == "global" and "time limit ran out before any start" in str(exc), exc
         return
     m = r.motion

@@ -16,7 +16,7 @@ from hypothesis import strategies as st
 
 import pmke
 
-from helpers import ROOT, URDF, sim1_raw
+from helpers import ROOT, URDF, sim1_raw, small_raw
 
 SCENES = ROOT / "configs" / "scenes"
 BALL = {"name": "ball", "shape": "sphere", "radius": 0.02, "xyz": [0.0, 0.3, 0.0]}
@@ -93,7 +93,11 @@ BLIND_COLLIDES = {"sim4_disc": "lsv", "panda_box": "pmke", "panda_shelf": "pmke"
 AWARE = {"panda_free_satellite": ("lsv",)}
 
 
-@pytest.mark.parametrize("name", sorted(BLIND_COLLIDES))
+HEAVY_SCENES = ("panda_shelf", "panda_free_satellite")  # the slow set
+
+
+@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in HEAVY_SCENES else n
+                                  for n in sorted(BLIND_COLLIDES)])
 def test_a_blind_motion_collides_where_the_aware_ones_keep_clear(name):
     blind = _run(name, BLIND_COLLIDES[name], False)
     assert blind.status == "collision" and blind.metrics["collision"]["depth"] < 0
@@ -104,12 +108,19 @@ def test_a_blind_motion_collides_where_the_aware_ones_keep_clear(name):
 
 
 def test_global_finds_the_best_branch_the_post_leaves_open():
-    """sim4_disc: the blind optimum passes through the post; the aware one is valid and at or below PMKE."""
-    blind = _run("sim4_disc", "global", False)
+    """sim4_disc (on 200 samples): the blind optimum passes through the post; the aware one is valid and at
+    or below PMKE."""
+    def small(avoid: bool) -> pmke.Config:
+        raw = small_raw(SCENES / "sim4_disc.yaml", random_starts=None)
+        raw["robot"].setdefault("collision", {})["avoid"] = avoid
+        return pmke.config_from_dict(raw, base=SCENES)
+
+    blind = pmke.plan(small(False), "global")
     assert blind.status == "collision"
-    best = _run("sim4_disc", "global")
+    aware = small(True)
+    best = pmke.plan(aware, "global")
     assert best.ok, best.status_reason
-    assert best.kinetic_energy_integral <= _run("sim4_disc", "pmke").kinetic_energy_integral * (1 + 1e-9)
+    assert best.kinetic_energy_integral <= pmke.plan(aware, "pmke").kinetic_energy_integral * (1 + 1e-9)
     assert best.kinetic_energy_integral > blind.kinetic_energy_integral
 
 

@@ -132,6 +132,7 @@ def test_a_killed_worker_leaves_every_task_in_the_table_exactly_once(tmp_path, c
     assert rows["task_id"].is_unique and set(rows["status"]) == {"ok"} and run.ran == len(rows) == 6
 
 
+@pytest.mark.slow  # a heavy run: the slow set (python -m pytest -m slow), which CI runs too
 def test_interrupt_then_resume_runs_each_task_once(tmp_path):
     body = {"configs": [str(PAPER / "sim1.yaml"), str(PAPER / "sim2.yaml")], "planners": ["lsv", "pmke"],
             "grid": {"planner.pmke.prediction_step": [0.5, 1.0], "planner.pmke.update_interval": [0.5, 1.0, 2.0]}}

@@ -23,7 +23,7 @@ def _accelerations(m):
     return np.diff(np.vstack([np.zeros((1, v.shape[1])), v, np.zeros((1, v.shape[1]))]), axis=0) / m.dt
 
 
-@pytest.mark.parametrize("planner", ["lsv", "pmke", "global"])
+@pytest.mark.parametrize("planner", ["lsv", "pmke", pytest.param("global", marks=pytest.mark.slow)])
 def test_every_planner_starts_and_ends_at_rest_within_acceleration_limits(planner, result, config):
     r, robot = result("sim4", planner), config("sim4").robot
     a = _accelerations(r.motion)  # from q alone, with rest before and after
@@ -34,13 +34,15 @@ def test_every_planner_starts_and_ends_at_rest_within_acceleration_limits(planne
     assert r.status == "ok", r.status_reason
 
 
+@pytest.mark.slow  # a heavy run: the slow set (python -m pytest -m slow), which CI runs too
 def test_global_no_longer_starts_with_a_jump(result):
     """Before: qd = [-0.449, 0.718, 0.003] rad/s on sim 4's first step, from rest."""
     assert np.max(np.abs(result("sim4", "global").motion.qd[0])) <= 0.05 + 1e-12  # 5 rad/s^2 for one 0.01 s step
 
 
-def test_the_panda_stretch_is_never_ranked_as_a_valid_optimum(tmp_path):
+def test_the_panda_stretch_is_never_ranked_as_a_valid_optimum(tmp_path, budget_clock):
     """Before: GLOBAL returned joint 4 at 5.16 rad/s against 2.175, said 'converged', and ranked best."""
+    budget_clock(0.05)  # GLOBAL's 10 s limit: about 200 reads of its clock
     cfg = pmke.config_from_dict(STRETCH)
     table = pmke.run_compare([cfg], ["lsv", "pmke", "global"], out=tmp_path)
     for planner, d in table["rows"][0]["planners"].items():

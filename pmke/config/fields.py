@@ -68,7 +68,7 @@ def _yaml11_float(v: Any) -> Any:
     return float(v) if isinstance(v, str) and _FLOAT.fullmatch(v.strip()) else v
 
 
-def _coerce(where: str, kind: str, v: Any) -> Any:
+def coerce(where: str, kind: str, v: Any) -> Any:
     def bad(expected: str) -> ConfigError:
         return ConfigError(f"{where}: expected {expected}, got {type(v).__name__} {v!r}"[:200])
 
@@ -105,7 +105,7 @@ def _coerce(where: str, kind: str, v: Any) -> Any:
     if kind == "points":
         if not isinstance(v, list) or not v:
             raise bad("a non-empty list of points")
-        return [_coerce(f"{where}[{i}]", "floats", p) for i, p in enumerate(v)]
+        return [coerce(f"{where}[{i}]", "floats", p) for i, p in enumerate(v)]
     raise AssertionError(kind)
 
 
@@ -125,7 +125,7 @@ def validate_section(where: str, raw: Any, fields: dict[str, Field]) -> dict[str
                 raise ConfigError(f"{where}.{key}: required")
             out[key] = f.default
             continue
-        value = _coerce(f"{where}.{key}", f.kind, raw[key])
+        value = coerce(f"{where}.{key}", f.kind, raw[key])
         if f.choices and value not in f.choices:
             hint = did_you_mean(value, f.choices)
             raise ConfigError(f"{where}.{key}: '{value}' is not one of {', '.join(f.choices)}{hint}")

@@ -37,7 +37,7 @@ import pinocchio as pin
 
 from pmke.model.robot import _LWA, Robot, _frame_id
 
-_GAUSS = np.polynomial.legendre.leggauss(3)
+SEGMENT_QUADRATURE = np.polynomial.legendre.leggauss(3)  # nodes and weights on [-1, 1] of a segment's twist
 _FD = 1e-6  # rad: finite-difference step of d(H* a)/dq and of the base along a segment
 SHORT = 1e-3  # rad: within this of the anchor, kinematics' Jacobian is J* (see FloatingArm.kinematics)
 
@@ -145,7 +145,7 @@ class FloatingArm(Robot):
 
     def _segment_twist(self, q_a: np.ndarray, d: np.ndarray) -> np.ndarray:
         """``int_0^1 G(q_a + s d) d ds`` by 3-point Gauss-Legendre: the base's twist along the segment."""
-        s, w = _GAUSS
+        s, w = SEGMENT_QUADRATURE
         return sum(wk / 2 * self._inertia(q_a + (sk + 1) / 2 * d)[0] @ d for sk, wk in zip(s, w, strict=True))
 
     def _centred(self, b: np.ndarray, q: np.ndarray) -> np.ndarray:
@@ -167,7 +167,7 @@ class FloatingArm(Robot):
         d = np.asarray(q, float) - q_a
         nb, n = self.nb, self.nv
         Ta, Tq, tau = np.zeros((nb, n)), np.zeros((nb, n)), np.zeros(nb)
-        for sk, wk in zip(*_GAUSS, strict=True):  # the twist of _segment_twist and its derivatives
+        for sk, wk in zip(*SEGMENT_QUADRATURE, strict=True):  # the twist of _segment_twist and its derivatives
             s = (sk + 1) / 2
             p = q_a + s * d
             G = self._inertia(p)[0]

@@ -12,7 +12,6 @@ the Jacobian was near-singular.
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
 from collections.abc import Callable
 from typing import ClassVar
 
@@ -38,11 +37,13 @@ class DeadlineReached(PlannerError):
     """A planner was stopped by its caller's deadline before the end of the path (GLOBAL's starts)."""
 
 
-class Planner(ABC):
+class Planner:
     """A planner: ``Planner(settings, progress=None).plan(model, path, q_init) -> Motion``.
 
     Subclasses set ``name``, ``Settings`` (their settings class) and, when they
-    optimise over the null space, ``needs_redundancy``; they implement :meth:`_plan`.
+    optimise over the null space, ``needs_redundancy``. The default :meth:`_plan` is the tracking
+    loop of eq. (2) with the planner's IK step (:meth:`tracker`): LSV and WPINV differ only in that
+    step; PMKE and GLOBAL override :meth:`_plan`.
     """
 
     name: ClassVar[str]
@@ -71,8 +72,8 @@ class Planner(ABC):
             raise PlannerError(reason)
         return self._plan(model, path, np.asarray(q_init, float))
 
-    @abstractmethod
-    def _plan(self, model: ArmModel, path: TimedPath, q_init: np.ndarray) -> Motion: ...
+    def _plan(self, model: ArmModel, path: TimedPath, q_init: np.ndarray) -> Motion:
+        return run_tracking(model, path, q_init, self.settings.dt, self.tracker(model), deadline=self.deadline)
 
     def tracker(self, model: ArmModel, metric_cost: VelocityMetricCost | None = None) -> Tracker:
         """The IK step with this planner's settings; with ``metric_cost``, steps in its metric W(q)."""

@@ -6,12 +6,7 @@ dead-beat feedback), the locally minimum joint-speed-norm motion.
 
 from __future__ import annotations
 
-import numpy as np
-
-from pmke.model.interface import ArmModel
-from pmke.paths.curves import TimedPath
-from pmke.planners.base import Planner, run_tracking
-from pmke.planners.motion import Motion
+from pmke.planners.base import Planner
 from pmke.planners.settings import LSVSettings
 
 
@@ -20,6 +15,3 @@ class LSV(Planner):
 
     name = "lsv"
     Settings = LSVSettings
-
-    def _plan(self, model: ArmModel, path: TimedPath, q_init: np.ndarray) -> Motion:
-        return run_tracking(model, path, q_init, self.settings.dt, self.tracker(model), deadline=self.deadline)

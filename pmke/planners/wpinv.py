@@ -14,13 +14,9 @@ as LSV: only the step's norm changes.
 
 from __future__ import annotations
 
-import numpy as np
-
 from pmke.costs import get_cost
 from pmke.model.interface import ArmModel
-from pmke.paths.curves import TimedPath
-from pmke.planners.base import Planner, run_tracking
-from pmke.planners.motion import Motion
+from pmke.planners.base import Planner
 from pmke.planners.settings import WPinvSettings
 from pmke.planners.tracker import Tracker
 
@@ -33,6 +29,3 @@ class WeightedPinv(Planner):
 
     def tracker(self, model: ArmModel) -> Tracker:
         return super().tracker(model, get_cost(self.settings.cost))
-
-    def _plan(self, model: ArmModel, path: TimedPath, q_init: np.ndarray) -> Motion:
-        return run_tracking(model, path, q_init, self.settings.dt, self.tracker(model), deadline=self.deadline)

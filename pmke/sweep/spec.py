@@ -35,7 +35,7 @@ from typing import Any
 
 import numpy as np
 
-from pmke.config.fields import Field, _coerce, plain
+from pmke.config.fields import Field, coerce, plain
 from pmke.config.runfile import config_field, load_config
 from pmke.config.yamlio import read_yaml
 from pmke.costs import COSTS
@@ -258,7 +258,7 @@ def _field(where: str, key: Any):
 def _value(where: str, fld: Any, v: Any) -> Any:
     """A swept value checked as the config would check it: its kind, its choices, its own check."""
     try:
-        v = _coerce(where, fld.kind, v)
+        v = coerce(where, fld.kind, v)
     except ConfigError as exc:
         raise SweepError(str(exc)) from None
     if fld.choices and v not in fld.choices:

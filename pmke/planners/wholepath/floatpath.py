@@ -41,9 +41,11 @@ from scipy import sparse
 from scipy.sparse.linalg import splu
 
 from pmke.costs import Cost
-from pmke.model.floating import _GAUSS, FloatingArm
+from pmke.model.floating import SEGMENT_QUADRATURE, FloatingArm
 from pmke.model.interface import project
-from pmke.planners.wholepath.trajopt import _FD, PathProblem
+from pmke.planners.wholepath.trajopt import PathProblem
+
+_FD = 1e-6  # rad: finite-difference step of the base rows' second derivatives
 
 
 class FloatingPathProblem(PathProblem):
@@ -203,7 +205,7 @@ class FloatingPathProblem(PathProblem):
         for k in range(N):
             z = nu[k]  # the rotation's multipliers (zero in the translation)
             d = Q[k + 1] - Q[k]
-            for sk, wk in zip(*_GAUSS, strict=True):
+            for sk, wk in zip(*SEGMENT_QUADRATURE, strict=True):
                 s = (sk + 1) / 2
                 M = model.base_map_derivatives(Q[k] + s * d, d, z)[1]
                 X = wk * D.T @ M @ np.hstack([(1 - s) * eye, s * eye])
