@@ -154,6 +154,7 @@ def test_the_animation_plays_in_the_page(shots, tmp_path):
     assert moved[swept].sum() / moved.sum() > 0.95  # what moved is the arms
 
 
+@pytest.mark.slow  # three planners on two industrial arms, then Chromium: the slow set
 @pytest.mark.parametrize("arm,budget", BUDGETS)
 def test_three_planner_page_is_light_and_draws_every_arm(tmp_path, config, arm, budget):
     # Paused at t = 0, default ghosts and stride: the heaviest page `pmke replay` writes. How long it

@@ -114,8 +114,8 @@ def test_generalized_jacobian_is_the_derivative_of_the_integrated_end_effector(n
 
 
 FREE_PLANNERS = ("lsv", "wpinv", "pmke")
-# The planar base and the free-flyer in the default suite; the other free-base configs in the slow set.
-BY_WEIGHT = [n if n in ("sim1_free", "panda_free") else pytest.param(n, marks=pytest.mark.slow) for n in CONFIGS]
+# The planar base in the default suite; the other free-base configs in the slow set.
+BY_WEIGHT = [n if n == "sim1_free" else pytest.param(n, marks=pytest.mark.slow) for n in CONFIGS]
 
 
 def _space_raw(name: str = "sim1_free") -> dict:

@@ -93,6 +93,7 @@ def test_global_optimum_on_a_free_base_is_not_lowered_by_feasible_perturbations(
             assert P.energy(Q) >= E0 * (1 - 1e-9)
 
 
+@pytest.mark.slow  # a heavy run: the slow set (python -m pytest -m slow), which CI runs too
 def test_global_on_a_base_a_billion_times_heavier_is_global_on_a_fixed_base():
     cfg, paper = space_config("sim1_free", True), ROOT / "configs" / "paper" / "sim1.yaml"
     fixed = pmke.plan(pmke.config_from_dict(small_raw(paper), base=paper.parent), "global")

@@ -26,12 +26,13 @@ def test_global_is_below_pmke_below_lsv_and_tracks(sim, result):
     assert not r.motion.singular
 
 
-@pytest.mark.parametrize("sim", ["sim1", "sim2", "sim4"])  # sim 3: LSV is singular there; see below
+@pytest.mark.parametrize("sim", ["sim1", "sim2", pytest.param("sim4", marks=pytest.mark.slow)])  # sim 3: see below
 def test_global_over_lsv_is_at_least_the_papers(sim, result):
     e = _energies(sim, result)
     assert e["global"] / e["lsv"] <= PAPER_RATIO[sim]
 
 
+@pytest.mark.slow  # a heavy run: the slow set (python -m pytest -m slow), which CI runs too
 def test_sim3_against_the_papers_plain_pseudoinverse(result, plain_lsv):
     """The paper's LSV met the singularity undamped: against that LSV the ratio is the paper's or better."""
     assert result("sim3", "global").kinetic_energy_integral / plain_lsv("sim3").kinetic_energy_integral <= 0.281

@@ -274,6 +274,7 @@ def test_tune_picks_the_least_energy_setting_and_writes_a_config_that_reproduces
     assert sorted(narrow.run.rows["planner"]) == ["pmke", "pmke_paper", "wpinv"]  # this tune's tasks only
 
 
+@pytest.mark.slow  # a heavy run: the slow set (python -m pytest -m slow), which CI runs too
 def test_tune_on_several_paths_ranks_by_the_median_ratio_to_each_paths_best(tmp_path, cluster):
     sweep = _sweep(tmp_path, {"configs": [str(PAPER / "sim1.yaml"), str(PAPER / "sim2.yaml")]})
     ranges = {"prediction_step": [0.5, 1.0], "horizon": [2], "update_interval": [0.5]}
