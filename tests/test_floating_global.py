@@ -170,6 +170,7 @@ def test_the_newton_model_is_the_energy_along_the_constraints_to_second_order():
         assert ratio == pytest.approx(1.0, abs=5e-3)
 
 
+@pytest.mark.slow  # a heavy run: the slow set (python -m pytest -m slow), which CI runs too
 def test_the_free_flyer_newton_steps_converge_fast():
     """The Panda on its free-flyer, from LSV's motion on a coarse grid: the polish converges in at most 20
     Newton steps (12 measured; 53 without the centre of mass's curvature, and not converged in 100 without
