@@ -162,7 +162,7 @@ IIWA_LINE = {"robot": {"task": "xyz", "q_init": [0.0, 0.6, 0.0, -1.3, 0.0, 0.9, 
 
 
 # Three-planner pages (default ghosts and stride): the largest page size allowed, bytes (issue 15).
-BUDGETS = [pytest.param("panda_line", 8_000_000, id="panda"),
+BUDGETS = [pytest.param("panda_line", 8_000_000, id="panda", marks=pytest.mark.slow),
            pytest.param("iiwa", 5_000_000, id="iiwa", marks=[pytest.mark.slow, pytest.mark.skipif(
                IIWA_URDF is None, reason="no KUKA iiwa: set PMKE_THIRD_PARTY_URDFS to pybullet_data")]),
            pytest.param("ur5_line", 5_000_000, id="ur5", marks=pytest.mark.slow)]

@@ -14,7 +14,7 @@ def _energies(name, result):
     return {p: result(name, p).kinetic_energy_integral for p in ("lsv", "pmke", "global")}
 
 
-@pytest.mark.parametrize("arm", ["panda_line", pytest.param("ur5_circle", marks=pytest.mark.slow)])
+@pytest.mark.parametrize("arm", [pytest.param(a, marks=pytest.mark.slow) for a in ("panda_line", "ur5_circle")])
 def test_real_arms_global_is_below_pmke(arm, result):
     e = _energies(arm, result)
     assert e["global"] <= e["pmke"] <= e["lsv"]
