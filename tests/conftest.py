@@ -21,28 +21,15 @@ import pmke  # noqa: E402
 from pmke.cli.main import main  # noqa: E402
 from pmke.planners import clock  # noqa: E402
 
-from helpers import ARMS, PAPER, URDF, BudgetClock  # noqa: E402
+from helpers import ARMS, PAPER, URDF  # noqa: E402
 
 
 @pytest.fixture(autouse=True)
 def planners_clock_stands_still(monkeypatch):
     """No verdict depends on the machine's speed: the planners' time limits read a clock that never moves
     (GLOBAL then runs its whole search however loaded the machine). The tests of ``time_limit`` itself
-    inject a clock that advances per read (``budget_clock``)."""
+    install one that advances per read (``helpers.clock_budget``)."""
     monkeypatch.setattr(clock, "now", lambda: 0.0)
-
-
-@pytest.fixture
-def budget_clock(monkeypatch):
-    """``budget_clock(step)``: the planners' clock becomes a :class:`helpers.BudgetClock` advancing ``step`` s
-    per read (a time limit is then a budget of reads); returns it, its ``reads`` counted."""
-
-    def install(step: float) -> BudgetClock:
-        c = BudgetClock(step)
-        monkeypatch.setattr(clock, "now", c)
-        return c
-
-    return install
 
 
 @cache
@@ -132,7 +119,3 @@ def _one_line_error(proc: CliRun, *needles: str) -> str:
 def one_line_error():
     """``one_line_error(proc, *needles)``: exit 2, one line on stderr containing every needle; returns it."""
     return _one_line_error
-
-
-
-

@@ -6,9 +6,9 @@ Test files import from here, never from each other or from conftest (conftest ha
 
 from __future__ import annotations
 
-import copy
 import os
 import shutil
+import signal
 import subprocess
 import tempfile
 from contextlib import contextmanager
@@ -42,7 +42,7 @@ def on_a_free_base(robot):
 def sim1_raw(scene=None, collision=None, q_init=None) -> dict:
     """The paper's sim 1 as a run-file mapping (the arm's URDF by absolute path), with a ``scene``, a
     ``robot.collision`` section or another ``q_init`` when given."""
-    raw = copy.deepcopy(yaml.safe_load((PAPER / "sim1.yaml").read_text()))
+    raw = yaml.safe_load((PAPER / "sim1.yaml").read_text())
     raw["robot"]["urdf"] = str(URDF)
     if scene is not None:
         raw["scene"] = scene
@@ -180,8 +180,6 @@ def three_planner_folders(config, arm: str, base: Path) -> list[Path]:
 def with_ctrl_c() -> None:
     """``preexec_fn`` of a command a test interrupts as a user would: Ctrl-C restored to its default, since a
     shell starting pytest in the background (``cmd &``) hands its children SIGINT ignored."""
-    import signal
-
     signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
@@ -199,8 +197,8 @@ class BudgetClock:
 
 @contextmanager
 def clock_budget(step: float):
-    """``with clock_budget(step) as c:`` the planners read a :class:`BudgetClock` (for hypothesis examples,
-    where a function-scoped fixture would carry one example's reads into the next)."""
+    """``with clock_budget(step) as c:`` the planners read a :class:`BudgetClock`, then their clock as before
+    (the suite's frozen one); each use starts its count afresh, hypothesis examples included."""
     c, old = BudgetClock(step), clock.now
     clock.now = c
     try:

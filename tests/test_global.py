@@ -7,7 +7,7 @@ import pytest
 
 import pmke
 
-from helpers import URDF
+from helpers import URDF, clock_budget
 
 # paper Table 5, global optimum / LSV
 PAPER_RATIO = {"sim1": 0.678, "sim2": 0.721, "sim3": 0.281, "sim4": 0.586}
@@ -73,25 +73,25 @@ def test_bad_time_limit_is_a_config_error(config):
         pmke.GlobalSettings(time_limit=-1)
 
 
-def test_a_time_limit_too_short_for_any_start_is_one_clear_error_in_time(config, budget_clock):
+def test_a_time_limit_too_short_for_any_start_is_one_clear_error_in_time(config):
     from pmke.planners import GlobalOptimum, GlobalSettings
 
     cfg = config("sim1")
-    clock = budget_clock(0.001)  # every read of the planners' clock: 1 ms, so 0.05 s is 50 reads
-    with pytest.raises(pmke.PlannerError, match="time limit ran out before any start tracked the whole path"):
-        GlobalOptimum(GlobalSettings(time_limit=0.05)).plan(cfg.robot, cfg.path, cfg.q_init)
+    with clock_budget(0.001) as clock:  # every read of the planners' clock: 1 ms, so 0.05 s is 50 reads
+        with pytest.raises(pmke.PlannerError, match="time limit ran out before any start tracked the whole path"):
+            GlobalOptimum(GlobalSettings(time_limit=0.05)).plan(cfg.robot, cfg.path, cfg.q_init)
     assert clock.reads * 0.001 <= 1.1 * 0.05
 
 
-def test_global_stops_within_ten_percent_of_its_time_limit(config, budget_clock):
+def test_global_stops_within_ten_percent_of_its_time_limit(config):
     """A 5000-step path that takes GLOBAL far longer than the limit: it stops in time on its clock, and says
     so. The clock advances 1 ms per read, so the limit is a budget of reads, the same on any machine."""
     limit = 1.0
     cfg = config("sim1")
     long = pmke.config_from_dict({"robot": cfg.data["robot"], "path": cfg.data["path"],
                                   "planner": {"dt": 0.002, "global": {"time_limit": limit}}})
-    clock = budget_clock(1e-3)
-    r = pmke.plan(long, "global")
+    with clock_budget(1e-3) as clock:
+        r = pmke.plan(long, "global")
     assert clock.reads * 1e-3 <= 1.1 * limit
     assert r.status == "time_limit" and "time limit" in r.status_reason
     assert r.metrics["max_tracking_error"] < 1e-6

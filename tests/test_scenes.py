@@ -76,10 +76,13 @@ def test_a_mesh_obstacle_is_read_and_its_distance_is_its_hull_s(tmp_path):
 
 
 @cache
-def _scene(name: str, avoid: bool) -> pmke.Config:
-    raw = yaml.safe_load((SCENES / f"{name}.yaml").read_text())
+def _scene(name: str, avoid: bool, small: bool = False) -> pmke.Config:
+    """A configs/scenes run, its planners collision-blind or not; ``small``: on GLOBAL's small problem
+    (``helpers.small_raw``, the file's random starts kept)."""
+    path = SCENES / f"{name}.yaml"
+    raw = small_raw(path, random_starts=None) if small else yaml.safe_load(path.read_text())
     raw["robot"].setdefault("collision", {})["avoid"] = avoid
-    return pmke.config_from_dict(raw, base=SCENES, source=SCENES / f"{name}.yaml")
+    return pmke.config_from_dict(raw, base=SCENES, source=path)
 
 
 @cache
@@ -110,14 +113,9 @@ def test_a_blind_motion_collides_where_the_aware_ones_keep_clear(name):
 def test_global_finds_the_best_branch_the_post_leaves_open():
     """sim4_disc (on 200 samples): the blind optimum passes through the post; the aware one is valid and at
     or below PMKE."""
-    def small(avoid: bool) -> pmke.Config:
-        raw = small_raw(SCENES / "sim4_disc.yaml", random_starts=None)
-        raw["robot"].setdefault("collision", {})["avoid"] = avoid
-        return pmke.config_from_dict(raw, base=SCENES)
-
-    blind = pmke.plan(small(False), "global")
+    blind = pmke.plan(_scene("sim4_disc", False, small=True), "global")
     assert blind.status == "collision"
-    aware = small(True)
+    aware = _scene("sim4_disc", True, small=True)
     best = pmke.plan(aware, "global")
     assert best.ok, best.status_reason
     assert best.kinetic_energy_integral <= pmke.plan(aware, "pmke").kinetic_energy_integral * (1 + 1e-9)

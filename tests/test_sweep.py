@@ -22,7 +22,7 @@ import pmke
 from pmke.sweep import load_sweep, run_sweep, sweep_from_dict
 from pmke.sweep.tune import tune
 
-from helpers import ROOT, with_ctrl_c
+from helpers import ROOT
 
 PAPER = ROOT / "configs" / "paper"
 
@@ -133,25 +133,33 @@ def test_a_killed_worker_leaves_every_task_in_the_table_exactly_once(tmp_path, c
 
 
 @pytest.mark.slow  # a heavy run: the slow set (python -m pytest -m slow), which CI runs too
-def test_interrupt_then_resume_runs_each_task_once(tmp_path):
+def test_interrupt_then_resume_runs_each_task_once(tmp_path, cli, monkeypatch):
+    """Ctrl-C after the third finished task (raised where the progress bar counts it, as the signal's
+    KeyboardInterrupt would be): exit 130 with exactly those three rows kept; the same command then runs the
+    rest, each task once. The moment of the interrupt is a count of tasks, not a time."""
+    from pmke.cli import sweep as cli_sweep
+
     body = {"configs": [str(PAPER / "sim1.yaml"), str(PAPER / "sim2.yaml")], "planners": ["lsv", "pmke"],
             "grid": {"planner.pmke.prediction_step": [0.5, 1.0], "planner.pmke.update_interval": [0.5, 1.0, 2.0]}}
     sweep, out = _sweep(tmp_path, body), tmp_path / "out"
-    cmd = [sys.executable, "-m", "pmke", "sweep", str(sweep), "--out", str(out), "--workers", "1"]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
-                            preexec_fn=with_ctrl_c)
-    deadline = time.monotonic() + 120
-    while not list((out / "results.parquet").glob("part-*.parquet")) and time.monotonic() < deadline:
-        time.sleep(0.1)
-    proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 130, err
+    counted = cli_sweep._Bar.update
+
+    def ctrl_c_at_the_third(bar, row):
+        counted(bar, row)
+        if bar.bar.n == 3:
+            raise KeyboardInterrupt
+
+    with monkeypatch.context() as m:
+        m.setattr(cli_sweep._Bar, "update", ctrl_c_at_the_third)
+        interrupted = cli("sweep", str(sweep), "--out", str(out), "--workers", "1")
+    assert interrupted.returncode == 130, interrupted.stderr
+    assert "pmke: interrupted" in interrupted.stderr
     first = pd.read_parquet(out / "results.parquet")
     total = len(load_sweep(sweep).tasks())
-    assert 0 < len(first) < total and first["task_id"].is_unique
-    again = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, timeout=300)
+    assert len(first) == 3 < total and first["task_id"].is_unique
+    again = cli("sweep", str(sweep), "--out", str(out), "--workers", "1")
     assert again.returncode == 0, again.stderr
-    assert f"{len(first)} of {total} tasks already in the table" in again.stderr
+    assert f"3 of {total} tasks already in the table" in again.stderr
     rows = pd.read_parquet(out / "results.parquet")
     assert len(rows) == total and rows["task_id"].is_unique and set(rows["status"]) == {"ok"}
     assert (out / "summary.md").is_file() and (out / "figures" / "ratios.png").is_file()
@@ -233,9 +241,11 @@ def test_a_scheduler_and_a_worker_started_apart_are_reached_by_address(tmp_path,
                                   "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
     worker = None
     try:
-        deadline = time.monotonic() + 60
-        while not file.is_file() and time.monotonic() < deadline:
+        for _ in range(600):  # a budget of polls against a hang; the verdict is on the rows
+            if file.is_file() or scheduler.poll() is not None:
+                break
             time.sleep(0.1)
+        assert file.is_file(), f"the scheduler wrote no {file.name} (exit status {scheduler.poll()})"
         worker = subprocess.Popen([str(dask), "worker", "--scheduler-file", str(file), "--nthreads", "1",
                                    "--no-dashboard"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=env)
         address = json.loads(file.read_text())["address"]

@@ -10,7 +10,7 @@ import yaml
 
 import pmke
 
-from helpers import PAPER, URDF
+from helpers import PAPER, URDF, clock_budget
 
 STRETCH = {"robot": {"name": "panda", "task": "xyz", "q_init": [0, -0.785398, 0, -2.35619, 0, 1.5707, 0.785398]},
            "path": {"type": "waypoints", "relative": True, "points": [[0.537, 0, 0.2693], [0, 0, 0]],
@@ -40,11 +40,11 @@ def test_global_no_longer_starts_with_a_jump(result):
     assert np.max(np.abs(result("sim4", "global").motion.qd[0])) <= 0.05 + 1e-12  # 5 rad/s^2 for one 0.01 s step
 
 
-def test_the_panda_stretch_is_never_ranked_as_a_valid_optimum(tmp_path, budget_clock):
+def test_the_panda_stretch_is_never_ranked_as_a_valid_optimum(tmp_path):
     """Before: GLOBAL returned joint 4 at 5.16 rad/s against 2.175, said 'converged', and ranked best."""
-    budget_clock(0.05)  # GLOBAL's 10 s limit: about 200 reads of its clock
     cfg = pmke.config_from_dict(STRETCH)
-    table = pmke.run_compare([cfg], ["lsv", "pmke", "global"], out=tmp_path)
+    with clock_budget(0.05):  # GLOBAL's 10 s limit: about 200 reads of its clock
+        table = pmke.run_compare([cfg], ["lsv", "pmke", "global"], out=tmp_path)
     for planner, d in table["rows"][0]["planners"].items():
         meta, arrays = pmke.load_result(tmp_path / "run" / planner)
         speed = np.abs(np.diff(arrays["q"], axis=0)) / 0.01

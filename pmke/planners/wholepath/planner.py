@@ -25,6 +25,7 @@ coarse cost before and after polishing.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 
 import numpy as np
@@ -75,7 +76,8 @@ class _Run:
                  report: Callable[[str], None] | None) -> None:
         self.cfg, self.robot, self.path, self.q_init, self.report = cfg, robot, path, q_init, report
         self.cost = get_cost(cfg.cost)
-        self.t0 = clock.now()
+        self.t0 = clock.now()  # the limits' clock; optimisation_time_s is measured on the real one
+        self.started = time.perf_counter()
         self.N = path.steps(cfg.dt)
         self.t = np.arange(self.N + 1) * cfg.dt
         self.x_ref = path.sample(self.t)[0]
@@ -300,7 +302,7 @@ class _Run:
             info["notes"] = self.notes
         motion = self._motion(Q, info, fine)
         motion.trouble = trouble
-        motion.diagnostics["optimisation_time_s"] = clock.now() - self.t0
+        motion.diagnostics["optimisation_time_s"] = time.perf_counter() - self.started
         return motion
 
     def _best_valid_start(self, fine: PathProblem) -> tuple[str, np.ndarray] | None:
