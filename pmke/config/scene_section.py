@@ -15,7 +15,7 @@
 ``robot.collision`` (every key optional): ``self`` (default true: the arm's links against each
 other, wherever the URDF has collision geometry), ``margin`` (m, the clearance the planners keep,
 default 0.005), ``influence`` (m beyond the margin where an approach starts to be slowed, default
-0.1), ``damper_speed`` (m/s, the fastest approach allowed at the influence distance, default 0.1),
+0.1), ``damper_speed`` (m/s, the fastest approach allowed at the influence distance, default 0.5),
 ``srdf`` (a file whose ``<disable_collisions>`` pairs are skipped; default the registry's for an
 arm loaded by name), ``disabled_pairs`` (more pairs of link or obstacle names to skip) and
 ``avoid`` (default true; false: the planners are collision-blind, the verdict still checks).
@@ -41,7 +41,7 @@ COLLISION_FIELDS = {
     "self": Field("bool", True),
     "margin": Field("float", 0.005, check=lambda v: None if v >= 0 else "must be >= 0 (m)"),
     "influence": Field("float", 0.1, check=lambda v: None if v > 0 else "must be > 0 (m)"),
-    "damper_speed": Field("float", 0.1, check=lambda v: None if v > 0 else "must be > 0 (m/s)"),
+    "damper_speed": Field("float", 0.5, check=lambda v: None if v > 0 else "must be > 0 (m/s)"),
     "srdf": Field("str", None),
     "avoid": Field("bool", True),
 }  # and disabled_pairs, a list of name pairs

@@ -48,7 +48,7 @@ class CollisionSettings:
     self_collision: bool = True
     margin: float = 0.005
     influence: float = 0.1
-    damper_speed: float = 0.1
+    damper_speed: float = 0.5
     srdf: str | None = None
     disabled_pairs: tuple[tuple[str, str], ...] = ()
     avoid: bool = True
