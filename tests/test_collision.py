@@ -14,6 +14,7 @@ import yaml
 import pmke
 from pmke.model.collision import clearance
 from pmke.planners.motion import Motion
+from pmke.planners.penalty import ClearancePenalty
 
 from helpers import PAPER, URDF, sim1_raw
 
@@ -76,6 +77,37 @@ def test_distance_gradients_equal_central_differences(name):
     np.testing.assert_allclose(A, fd, atol=1e-6)
     if hasattr(robot, "start"):
         robot.start(cfg.q_init)
+
+
+
+@pytest.mark.parametrize("name", ["scenes/panda_free_satellite", "space/sim4_free"])
+def test_a_free_bases_clearance_terms_equal_central_differences_in_joints_and_base(name):
+    """GLOBAL's penalty on a free base, where each sample's base pose is its own unknown: the gradient over
+    (dq, db), db the base's local twist, against differences of the penalty's value."""
+    cfg = pmke.load_config(f"{pmke.__path__[0]}/../configs/{name}.yaml")
+    robot, rng = cfg.robot, np.random.default_rng(5)
+    root = robot.root
+    Q = cfg.q_init + rng.uniform(-0.2, 0.2, (3, robot.nv))
+    B = np.array([pin.integrate(root, robot.b_anchor, rng.uniform(-0.05, 0.05, robot.nb)) for _ in Q])
+    bases = {"now": B}
+    penalty = ClearancePenalty(robot, robot.collision, reach=0.5, bases=lambda _: bases["now"])
+    penalty.weight = 2.0
+    s = robot.nv + robot.nb
+    g, H = np.zeros((2, s)), np.zeros((2, s, s))
+    penalty.add_terms_full(Q, g, H)
+    assert np.abs(g).max() > 0  # some pair is within the reach
+
+    def value(k: int, e: np.ndarray) -> float:
+        Qe, Be = Q.copy(), B.copy()
+        Qe[k] = Q[k] + e[: robot.nv]
+        Be[k] = pin.integrate(root, B[k], e[robot.nv:])
+        bases["now"] = Be
+        return penalty.value(Qe)
+
+    eps = 1e-6
+    for k in (1, 2):
+        fd = [(value(k, eps * e) - value(k, -eps * e)) / (2 * eps) for e in np.eye(s)]
+        np.testing.assert_allclose(g[k - 1], fd, atol=1e-5)
 
 
 def _planar_motion(q0: np.ndarray, q1: np.ndarray) -> Motion:

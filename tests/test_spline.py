@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pmke.planners.predictive.spline import fit_prediction_spline
+from pmke.planners.predictive.spline import fit_prediction_spline, midspan_weights
 
 
 @pytest.mark.parametrize("h", [1, 2, 3, 4, 6])
@@ -37,3 +37,14 @@ def test_paper_case_is_quartic_and_exactly_determined():
     times = np.array([0.0, 1.0, 2.0])
     s = fit_prediction_spline(times, np.array([[0.0], [1.0], [1.5]]), np.array([0.2]), np.array([0.0]))
     assert s.c.shape[0] == 5  # degree 4
+
+
+@pytest.mark.parametrize("h", [1, 2, 6])
+def test_the_mid_span_weights_give_the_fitted_spline_at_the_middle_of_each_span(h):
+    rng = np.random.default_rng(h)
+    times = np.concatenate([[0.0], np.cumsum(rng.uniform(0.3, 1.0, h))])
+    knots, v0, a0 = rng.normal(size=(h + 1, 3)), rng.normal(size=3), rng.normal(size=3)
+    Wk, wv, wa = midspan_weights(times)
+    mids = 0.5 * (times[1:] + times[:-1])
+    expected = fit_prediction_spline(times, knots, v0, a0)(mids)
+    np.testing.assert_allclose(Wk @ knots + np.outer(wv, v0) + np.outer(wa, a0), expected, atol=1e-12)

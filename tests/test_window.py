@@ -8,7 +8,7 @@ import pytest
 import pmke
 from pmke.planners.predictive.window import WindowProblem
 
-from helpers import URDF, on_a_free_base
+from helpers import ARMS, URDF, on_a_free_base
 
 
 def _problem(source: str, task: str, seed: int, cost: str = "kinetic_energy") -> tuple[WindowProblem, np.ndarray]:
@@ -71,3 +71,26 @@ def test_speed_constraints_bound_the_sample_to_sample_speed():
     np.testing.assert_allclose(np.sort(G @ z + b), np.sort(expected), atol=1e-12)
     lo, hi = problem.bounds()
     assert lo.shape == z.shape and np.all(lo < hi)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_clearance_gradient_at_the_samples_and_mid_spans_matches_finite_differences(seed):
+    """The window's clearance penalty, at its samples and at the spline's mid-spans (linear in the samples,
+    v0 and a0), with a reach wide enough that many of the Panda's pairs count."""
+    cfg = pmke.load_config(ARMS / "panda_line.yaml")  # self-collision on, as every Panda run
+    robot, rng = cfg.robot, np.random.default_rng(seed)
+    q0 = cfg.q_init + rng.uniform(-0.2, 0.2, 7)
+    h = 3
+    z = np.concatenate([q0 + rng.normal(scale=0.2, size=7) for _ in range(h)])
+    targets = np.array([robot.forward(q0) for _ in range(h)])
+    problem = WindowProblem(robot, q0, targets, 0.5, v0=rng.normal(scale=0.1, size=7),
+                            a0=rng.normal(scale=0.1, size=7))
+    problem.clearance.reach = 0.2
+    Q = problem.configurations(z)
+    g = np.zeros_like(Q)
+    assert problem.clearance_terms(Q, g, np.zeros((h + 1, 7, 7))) > problem.clearance.value(Q) > 0
+    _, grad = problem.objective(z)
+    eps = 1e-6
+    fd = np.array([(problem.objective(z + eps * e)[0] - problem.objective(z - eps * e)[0]) / (2 * eps)
+                   for e in np.eye(len(z))])
+    np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-7)

@@ -21,6 +21,8 @@ pentadiagonal: diagonal blocks, ``B_k = d2P/dq_{k+1}dq_k`` and ``B2_k = d2P/dq_{
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
 from pmke.model.collision import near_gradients
@@ -108,15 +110,25 @@ class ClearancePenalty:
     At every sample q_1..q_N each pair of the model's collision model (:mod:`pmke.model.collision`) nearer
     than ``reach`` (m; default its margin) costs ``w/2 (reach - d)^2`` (m^2 times ``weight``); the gradient
     is coal's witness points' and the Gauss-Newton Hessian ``w grad d grad d^T`` sits on the diagonal blocks.
+
+    ``bases``: on a free base whose poses are part of the problem's state, a function giving the base pose
+    at every sample of Q; the distances are then taken there, and :meth:`add_terms_full` gives the terms over
+    each sample's joints and base together. None: where the model itself puts the base (a fixed base).
     """
 
-    def __init__(self, model, collision, reach: float | None = None) -> None:
-        self.model, self.cm = model, collision
+    def __init__(self, model, collision, reach: float | None = None,
+                 bases: Callable[[np.ndarray], np.ndarray] | None = None) -> None:
+        self.model, self.cm, self.bases = model, collision, bases
         self.reach = collision.margin if reach is None else reach
         self.weight = 0.0
 
+    def _configurations(self, Q: np.ndarray) -> list[np.ndarray]:
+        if self.bases is None:
+            return [self.model.geometry_configuration(q) for q in Q[1:]]
+        return [self.model.geometry_configuration(q, b) for q, b in zip(Q[1:], self.bases(Q)[1:], strict=True)]
+
     def _distances(self, Q: np.ndarray) -> np.ndarray:
-        return np.array([self.cm.distances(self.model.geometry_configuration(q)) for q in Q[1:]])
+        return np.array([self.cm.distances(qpin) for qpin in self._configurations(Q)])
 
     def value(self, Q: np.ndarray) -> float:
         short = np.maximum(self.reach - self._distances(Q), 0.0)
@@ -132,4 +144,18 @@ class ClearancePenalty:
             d, A = near_gradients(self.model, q, self.reach)
             if d.size:
                 g[i] -= self.weight * (self.reach - d) @ A
+                Hd[i] += self.weight * A.T @ A
+
+    def add_terms_full(self, Q: np.ndarray, g: np.ndarray, Hd: np.ndarray) -> None:
+        """As :meth:`add_terms` over each sample's ``y = (dq, db)``, the joints first, then the base's tangent
+        (``pin.integrate``'s local twist, the floating model's own velocity): g (N, n + nb), Hd (N, s, s)
+        for samples 1..N, the bases from ``bases``."""
+        nb = Hd.shape[1] - self.model.nv
+        for i, qpin in enumerate(self._configurations(Q)):
+            d = self.cm.distances(qpin)
+            near = np.flatnonzero(d < self.reach)
+            if near.size:
+                A = self.cm.gradients(qpin, near)  # base columns first
+                A = np.concatenate([A[:, nb:], A[:, :nb]], axis=1)
+                g[i] -= self.weight * (self.reach - d[near]) @ A
                 Hd[i] += self.weight * A.T @ A

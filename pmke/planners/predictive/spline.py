@@ -95,3 +95,29 @@ def fit_prediction_spline(times: np.ndarray, knots: np.ndarray, v0: np.ndarray, 
     coef = solve @ B
     c = coef.reshape(h, p + 1, n)[:, ::-1, :].transpose(1, 0, 2)  # PPoly: highest power first
     return PPoly(c, times, extrapolate=True)
+
+
+def midspan_weights(times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The spline's value at the middle of each span as a linear map of what it is fitted to.
+
+    The spline of :func:`fit_prediction_spline` is linear in its knots, ``v0`` and ``a0``, joint by joint with
+    the same weights, so at the middle of span k it is ``Wk[k] @ knots + wv[k] v0 + wa[k] a0``. Returns
+    ``Wk`` (h, h+1), ``wv`` (h,) and ``wa`` (h,) (``wv`` in s, ``wa`` in s^2).
+    """
+    spans = np.diff(np.asarray(times, float))
+    h = len(spans)
+    p, solve, tags = _system(tuple(np.round(spans, 12)))
+    w = p + 1
+    Wk, wv, wa = np.zeros((h, h + 1)), np.zeros(h), np.zeros(h)
+    for k, span in enumerate(spans):
+        row = np.zeros(w * h)
+        row[k * w : (k + 1) * w] = _row(p, span / 2, 0)
+        weights = row @ solve  # over the condition rows
+        for (tag, i), c in zip(tags, weights, strict=True):
+            if tag == "knot":
+                Wk[k, i] += c
+            elif tag == "v0":
+                wv[k] += c
+            elif tag == "a0":
+                wa[k] += c
+    return Wk, wv, wa

@@ -20,10 +20,12 @@ last sample left out). Constraints: the end effector on the reference at every s
 (dM/dq through Pinocchio's RNEA derivatives), constraint Jacobians from the task
 Jacobian (with ``Jlog3`` for orientation rows).
 
-With collision geometry (``robot.collision``, unless ``avoid: false``) every sample must also
-keep each pair at least its margin apart: an exterior penalty ``w/2 (margin - d)^2``, ``w``
-far above the cost (:class:`~pmke.planners.penalty.ClearancePenalty`), so the prediction does
-not aim through an obstacle; between samples the IK step's dampers keep the spline's motion clear.
+With collision geometry (``robot.collision``, unless ``avoid: false``) every sample, and the
+prediction spline at the middle of every span (the spline is linear in the samples, v0 and a0:
+:func:`~pmke.planners.predictive.spline.midspan_weights`), must also keep each pair at least its
+margin apart: an exterior penalty ``w/2 (margin - d)^2``, ``w`` far above the cost
+(:class:`~pmke.planners.penalty.ClearancePenalty`), so the prediction does not aim through an
+obstacle; the IK step's dampers keep the motion the spline steers clear at every step.
 """
 
 from __future__ import annotations
@@ -35,6 +37,7 @@ from pmke.costs import Cost, TorqueCost, get_cost, sample_terms, stage_derivativ
 from pmke.model.collision import avoided
 from pmke.model.interface import ArmModel
 from pmke.planners.penalty import ClearancePenalty
+from pmke.planners.predictive.spline import midspan_weights
 from pmke.planners.predictive.splinecost import spline_terms
 
 MIDPOINT = 0.5
@@ -76,6 +79,7 @@ class WindowProblem:
         self.clearance = ClearancePenalty(robot, cm) if cm is not None else None
         if self.clearance is not None:  # a millimetre short weighs like a hundredth of a rad^2 step
             self.clearance.weight = CLEARANCE_WEIGHT / self.scale
+            self.midspan = midspan_weights(np.concatenate([[0.0], np.cumsum(self.spans)]))
 
     def configurations(self, z: np.ndarray) -> np.ndarray:
         """(h+1, n): q_0 followed by the unknowns."""
@@ -91,9 +95,23 @@ class WindowProblem:
         total, grad = self._cost(Q)
         if self.clearance is not None:
             g = np.zeros_like(Q)
-            self.clearance.add_terms(Q, g, np.zeros((len(Q), self.n, self.n)))
-            total, grad = total + self.clearance.value(Q) * self.scale, grad + g[1:].ravel() * self.scale
+            value = self.clearance_terms(Q, g, np.zeros((len(Q), self.n, self.n)))
+            total, grad = total + value * self.scale, grad + g[1:].ravel() * self.scale
         return total, grad
+
+    def clearance_terms(self, Q: np.ndarray, g: np.ndarray, Hd: np.ndarray) -> float:
+        """The clearance penalty at the samples and at the spline's mid-spans (cost unit), its gradient and
+        Gauss-Newton diagonal blocks over the samples (h+1, n) and (h+1, n, n) added in place."""
+        c, (Wk, wv, wa) = self.clearance, self.midspan
+        value = c.value(Q)
+        c.add_terms(Q, g, Hd)
+        M = np.vstack([Q[0], Wk @ Q + np.outer(wv, self.ends["v_before"]) + np.outer(wa, self.a0)])
+        gm, Hm = np.zeros_like(M), np.zeros((len(M), self.n, self.n))
+        value += c.value(M)
+        c.add_terms(M, gm, Hm)
+        g += Wk.T @ gm[1:]
+        Hd += np.einsum("kj,kab->jab", Wk**2, Hm[1:])  # the blocks of the Gauss-Newton Hessian's diagonal
+        return value
 
     def _cost(self, Q: np.ndarray) -> tuple[float, np.ndarray]:
         if self.on_spline:

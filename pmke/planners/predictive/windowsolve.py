@@ -61,10 +61,9 @@ class _Point:
         self.E = 0.0
         self.Hfull = None  # a dense Hessian of the unknowns, (h n, h n), in place of the blocks
         self._cost_terms(p, Q)
-        if p.clearance is not None:  # the samples' clearance penalty (window.py), its Gauss-Newton blocks
+        if p.clearance is not None:  # the clearance penalty (window.py), its Gauss-Newton blocks
             Hc = np.zeros((h + 1, n, n))
-            self.E += p.clearance.value(Q)
-            p.clearance.add_terms(Q, self.g, Hc)
+            self.E += p.clearance_terms(Q, self.g, Hc)
             if self.Hfull is None:
                 self.Hd += Hc
             else:

@@ -41,8 +41,10 @@ from scipy import sparse
 from scipy.sparse.linalg import splu
 
 from pmke.costs import Cost
+from pmke.model.collision import avoided
 from pmke.model.floating import SEGMENT_QUADRATURE, FloatingArm
 from pmke.model.interface import project
+from pmke.planners.penalty import ClearancePenalty
 from pmke.planners.wholepath.trajopt import PathProblem
 
 _FD = 1e-6  # rad: finite-difference step of the base rows' second derivatives
@@ -51,13 +53,19 @@ _FD = 1e-6  # rad: finite-difference step of the base rows' second derivatives
 class FloatingPathProblem(PathProblem):
     """The whole-path problem on a free base (see the module docstring); ``b0`` the base pose at q_0."""
 
-    clear_samples = False  # its samples' bases are in its state, not the model's anchor: the verdict checks them
+    clear_samples = False  # not at the model's anchor: its samples' bases are in its state (below)
 
     def __init__(self, model: FloatingArm, x_ref: np.ndarray, dts: np.ndarray, cost: Cost | str,
                  b0: np.ndarray) -> None:
         super().__init__(model, x_ref, dts, cost)
         self.b0, self.nb = np.array(b0, float), model.nb
         self._cache: tuple[bytes, np.ndarray] | None = None
+        cm = avoided(model)
+        # each sample's clearance where its own base is, over its (dq, db) in the Newton step (_kkt)
+        self.clearance = ClearancePenalty(model, cm, bases=self.bases) if cm is not None else None
+
+    def _penalty_terms(self, Q: np.ndarray, g: np.ndarray, Hd: np.ndarray, B: np.ndarray, B2: np.ndarray) -> None:
+        self.limits.add_terms(Q, g, Hd, B, B2)  # the clearance's terms involve the base: _kkt adds them
 
     # ---- the base along a motion ---------------------------------------
     def bases(self, Q: np.ndarray) -> np.ndarray:
@@ -126,13 +134,16 @@ class FloatingPathProblem(PathProblem):
         A = _constraints(Jp, Ab, Aa, Aq, n, nb, m)
         gy = np.zeros((N, s))
         gy[:, :n] = g[1:]
+        clear = np.zeros((N, s, s))
+        if self.clearance is not None:
+            self.clearance.add_terms_full(Q, gy, clear)
         gy = gy.ravel()
         mu = _least_squares_multipliers(A, gy)
         mu = mu.reshape(N, m + nb)
         diag = self._path_curvature(Q, base, mu[:, :m])
         diag[:, :n, :n] += Hd[1:]
         com, nu_turn = self._com_curvature(Q, base, mu[:, m:])
-        diag += com
+        diag += com + clear
         turn = self._turn_curvature(Q, nu_turn)  # (N, 2n, 2n) over (q_k, q_{k+1})
         diag[:, :n, :n] += turn[:, n:, n:]
         diag[:-1, :n, :n] += turn[1:, :n, :n]
