@@ -12,11 +12,11 @@ import pytest
 import yaml
 
 import pmke
-from pmke.model.collision import clearance
+from pmke.model.collision import clearance, near_gradients
 from pmke.planners.motion import Motion
 from pmke.planners.penalty import ClearancePenalty
 
-from helpers import PAPER, URDF, sim1_raw
+from helpers import PAPER, ROOT, URDF, sim1_raw
 
 
 def test_a_sphere_beside_link_1_is_at_its_closed_form_distance():
@@ -79,6 +79,27 @@ def test_distance_gradients_equal_central_differences(name):
         robot.start(cfg.q_init)
 
 
+
+
+@pytest.mark.parametrize("name", ["scenes/panda_free_satellite", "space/sim4_free"])
+def test_distance_gradients_far_from_a_free_bases_anchor_equal_central_differences(name):
+    """A PMKE window's samples lie far from the anchor, the base carried along the segment from it: the
+    gradient ``near_gradients`` gives there is the derivative of that base's distances, not G(q)'s guess.
+    A ball fixed in the world makes them depend on where the base is (the arm's own pairs do not)."""
+    path = ROOT / "configs" / f"{name}.yaml"
+    raw = yaml.safe_load(path.read_text())
+    raw["scene"] = [{"name": "ball", "shape": "sphere", "radius": 0.05, "xyz": [0.3, 0.6, 0.3]}]
+    cfg = pmke.config_from_dict(raw, base=path.parent, source=path)
+    robot, cm = cfg.robot, cfg.robot.collision
+    robot.start(cfg.q_init)
+    q = cfg.q_init + np.random.default_rng(4).uniform(-0.3, 0.3, robot.nv)
+    d, A = near_gradients(robot, q, 10.0)
+    eps = 1e-6
+    fd = np.array([(cm.distances(robot.geometry_configuration(q + eps * e))
+                    - cm.distances(robot.geometry_configuration(q - eps * e))) / (2 * eps)
+                   for e in np.eye(robot.nv)]).T
+    assert len(d) == len(cm)
+    np.testing.assert_allclose(A, fd, atol=1e-6)
 
 @pytest.mark.parametrize("name", ["scenes/panda_free_satellite", "space/sim4_free"])
 def test_a_free_bases_clearance_terms_equal_central_differences_in_joints_and_base(name):

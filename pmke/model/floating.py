@@ -237,8 +237,17 @@ class FloatingArm(Robot):
         return self.full(self.base_at(q) if base is None else base, q)
 
     def geometry_velocity_map(self, q: np.ndarray) -> np.ndarray:
-        """The floating model's velocity per unit joint speed: ``(G(q), I)``, (nb + n, n)."""
-        return np.vstack([self.base_velocity_map(q), np.eye(self.nv)])
+        """The derivative of :meth:`geometry_configuration` in the floating model's velocity, (nb + n, n).
+
+        As :meth:`kinematics`: near the anchor ``(G(q), I)``; farther (a PMKE window's samples) the exact
+        derivative of the base's pose along the segment from the anchor (:meth:`base_map_jacobians`), so
+        a window's clearance gradient is the derivative of the distances it penalises.
+        """
+        if not self._exact_far or np.max(np.abs(np.asarray(q, float) - self.q_anchor)) <= SHORT:
+            B = self.base_velocity_map(q)
+        else:
+            B = self.base_map_jacobians(self.b_anchor, self.q_anchor, q)[2]
+        return np.vstack([B, np.eye(self.nv)])
 
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """``H*(q)``: the whole system's inertia seen from the joints, kg m^2."""
