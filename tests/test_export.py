@@ -86,3 +86,50 @@ def test_export_errors_are_one_line_and_write_nothing(tmp_path, result, cli, one
                    "does not exist")
     one_line_error(cli("export", str(bad), "--rate", "-3"), "--rate", "must be > 0")
     one_line_error(cli("export", str(bad), "--format", "xml"), "--format")
+
+
+@pytest.mark.parametrize("rate", [0.8, 3.0, 7.0, 1e-9])
+def test_a_resampled_export_ends_at_T_with_the_final_state_at_any_rate(run_dir, rate):
+    """Rows at k / rate below T, then T itself: 1 / rate need not divide T (10 s here)."""
+    t, q, _, _ = _motion(run_dir)
+    traj = pmke.trajectory(run_dir, rate=rate)
+    expected = np.append(np.arange(0, t[-1] - 1e-9, 1 / rate), t[-1])
+    np.testing.assert_allclose(traj["t"], expected, atol=1e-12)
+    np.testing.assert_allclose(traj["q"][-1], q[-1], atol=1e-12)
+    assert np.max(np.abs(traj["qd"][-1])) < 1e-12  # at rest, as the motion ends
+
+
+def _damage(folder, **arrays):
+    with np.load(folder / "motion.npz") as z:
+        data = {k: z[k] for k in z.files}
+    data.update(arrays)
+    for key in [k for k, v in data.items() if v is None]:
+        del data[key]
+    np.savez(folder / "motion.npz", **data)
+
+
+@pytest.mark.parametrize("damage,needle", [
+    (lambda f: (f / "motion.npz").write_bytes((f / "motion.npz").read_bytes()[:200]), "damaged result"),
+    (lambda f: _damage(f, t=None), "no 't' array"),
+    (lambda f: _damage(f, t=np.zeros(1), q=np.zeros((1, 3)), qd=np.zeros((1, 3))), "at least 2 sample times"),
+    (lambda f: _damage(f, q=np.zeros((1001, 5)), qd=np.zeros((1001, 5))), "'q' has 5 columns, the robot 3"),
+    (lambda f: _damage(f, qd=np.full((1001, 3), np.nan)), "NaN"),
+    (lambda f: (f / "result.json").write_text("[1, 2]"), "not an object"),
+    (lambda f: (f / "result.json").write_text('{"status": "ok"'), "damaged result"),
+])
+def test_a_damaged_result_folder_is_named_as_damaged_in_one_line(tmp_path, result, cli, one_line_error, damage,
+                                                                  needle):
+    folder = result("sim1", "lsv").save(tmp_path / "run")
+    damage(folder)
+    one_line_error(cli("export", str(folder)), str(folder), needle)
+    assert not (folder / "trajectory.csv").exists()
+
+
+def test_export_rates_and_types_are_bounded_in_the_cli_and_the_api(run_dir, cli, one_line_error):
+    one_line_error(cli("export", str(run_dir), "--rate", "1e9"), "rate", "rows", "more than 1000000")
+    assert not (run_dir / "trajectory.csv").exists()
+    for bad in ("100", [100], True, float("nan")):
+        with pytest.raises(pmke.PmkeError, match="rate"):
+            pmke.export(run_dir, "csv", rate=bad)
+    with pytest.raises(pmke.PmkeError, match="format"):
+        pmke.export(run_dir, ["csv"])

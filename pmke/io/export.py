@@ -14,7 +14,9 @@ and ``qdd_i = (qd_i - qd_{i-1}) / dt`` with the arm at rest before the first sam
 and after the last (what :mod:`pmke.evaluate.validate` checks against the limits). With
 ``rate`` (Hz) the motion is resampled by a clamped cubic spline through the positions
 (scipy's ``CubicSpline``: at rest at both ends), velocities and accelerations its
-derivatives. A motion whose status is not ``ok`` is not exported unless asked.
+derivatives, at times ``k / rate`` below T and at T itself: the last row is always the final
+sample (at rest, where the motion ends), whatever the rate. A resampled export holds at most
+:data:`MAX_ROWS` rows. A motion whose status is not ``ok`` is not exported unless asked.
 
 A motion on a free-floating base (docs/space.md) carries the base's pose too, in the world
 frame as position (m) and unit quaternion ``x, y, z, w``: CSV columns ``base.x, base.y,
@@ -36,11 +38,27 @@ from scipy.spatial.transform import Rotation, Slerp
 
 from pmke.evaluate.validate import step_accelerations
 from pmke.exceptions import ResultError
-from pmke.io.result import load_result
+from pmke.io.result import check_motion_arrays, load_result
 from pmke.model.floating import xyz_quaternion
 from pmke.model.robot import load_robot
 
 FORMATS = ("csv", "json")
+MAX_ROWS = 1_000_000  # rows of a resampled export (10 s at 100 kHz): past it, the rate is refused
+
+
+def resample_times(duration: float, rate: float) -> np.ndarray:
+    """``k / rate`` for every k with ``k / rate < duration`` (to 1e-9 s), then ``duration`` itself (s)."""
+    if isinstance(rate, bool) or not isinstance(rate, (int, float, np.floating, np.integer)):
+        raise ResultError(f"rate: must be a number of samples per second (got {type(rate).__name__} {rate!r})")
+    if not rate > 0 or not np.isfinite(rate):
+        raise ResultError(f"rate: must be a positive number of samples per second (got {rate})")
+    rows = int(np.floor(duration * rate - 1e-9)) + 2
+    if rows > MAX_ROWS:
+        raise ResultError(f"rate: {rate:g} Hz over {duration:g} s gives {rows} rows, more than {MAX_ROWS}; "
+                          "choose a lower rate")
+    inside = np.arange(rows - 1) / rate
+    inside = inside[inside < duration - 1e-9]
+    return np.append(inside, duration)
 
 
 def trajectory(run_dir: str | Path, rate: float | None = None, allow_invalid: bool = False) -> dict:
@@ -50,30 +68,30 @@ def trajectory(run_dir: str | Path, rate: float | None = None, allow_invalid: bo
     if meta.get("status") != "ok" and not allow_invalid:
         raise ResultError(f"{folder}: the motion is not valid ({meta.get('status')}: {meta.get('status_reason')}); "
                           "not exported (allow_invalid / --allow-invalid to export it anyway)")
+    names = _joint_names(meta, folder)
+    check_motion_arrays(arrays, f"{folder}/motion.npz", width=len(names))
     t, q, qd = arrays["t"], arrays["q"], arrays["qd"]
     dt = float(t[1] - t[0])
     qdd = step_accelerations(qd, dt)
     base = xyz_quaternion(arrays["base"]) if "base" in arrays else None
     if rate is not None:
-        if not rate > 0 or not np.isfinite(rate):
-            raise ResultError(f"rate: must be a positive number of samples per second (got {rate})")
+        t_new = resample_times(float(t[-1] - t[0]), rate) + t[0]
         spline = CubicSpline(t, q, axis=0, bc_type="clamped")
-        t_new = np.arange(0.0, t[-1] + 0.5 / rate, 1.0 / rate)
-        t_new = t_new[t_new <= arrays["t"][-1] + 1e-12]
         if base is not None:
             position = np.column_stack([np.interp(t_new, t, base[:, k]) for k in range(3)])
             rotation = Slerp(t, Rotation.from_quat(base[:, 3:]))(t_new).as_quat()
             base = np.column_stack([position, rotation])
         t = t_new
         q, qd, qdd = spline(t), spline(t, 1), spline(t, 2)
-    out = {"joint_names": _joint_names(meta, folder), "t": t, "q": q, "qd": qd, "qdd": qdd}
+    out = {"joint_names": names, "t": t, "q": q, "qd": qd, "qdd": qdd}
     return out if base is None else {**out, "base": base}
 
 
 def _joint_names(meta: dict, folder: Path) -> list[str]:
-    sec = (meta.get("config") or {}).get("robot") or {}
+    sec = meta.get("config") if isinstance(meta.get("config"), dict) else {}
+    sec = sec.get("robot") if isinstance(sec.get("robot"), dict) else {}
     source = sec.get("urdf") or sec.get("name")
-    if not source:
+    if not source or not isinstance(source, str):
         raise ResultError(f"{folder}: result.json has no config.robot with a urdf or a name")
     robot = load_robot(source, sec.get("ee_frame"), sec.get("task", "xyz"), sec.get("locked_joints"), base=folder)
     return [j.name for j in robot.joints]
@@ -96,8 +114,10 @@ def to_joint_trajectory(traj: dict) -> dict:
 def export(run_dir: str | Path, fmt: str = "csv", out: str | Path | None = None, rate: float | None = None,
            allow_invalid: bool = False) -> Path:
     """Write a result folder's motion as ``fmt`` (csv or json) to ``out`` (default RUN_DIR/trajectory.FMT)."""
-    if fmt not in FORMATS:
-        raise ResultError(f"format: '{fmt}' is not one of {', '.join(FORMATS)}")
+    if not isinstance(fmt, str) or fmt not in FORMATS:
+        raise ResultError(f"format: {fmt!r} is not one of {', '.join(FORMATS)}")
+    if not isinstance(run_dir, (str, os.PathLike)) or not isinstance(out, (str, os.PathLike, type(None))):
+        raise ResultError("run_dir and out: must be paths (str or pathlib.Path)")
     if not Path(run_dir).is_dir():
         raise ResultError(f"{run_dir}: no such result folder")
     target = Path(out) if out is not None else Path(run_dir) / f"trajectory.{fmt}"

@@ -12,6 +12,7 @@ not ours are kept.
 from __future__ import annotations
 
 import json
+import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -102,7 +103,7 @@ def to_plain(obj: Any) -> Any:
 
 
 def load_result(folder: str | Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    """Read back a result folder: (result.json as dict, motion arrays)."""
+    """Read back a result folder: (result.json as dict, motion arrays), checked (:func:`check_motion_arrays`)."""
     folder = Path(folder)
     if not folder.is_dir():
         raise ResultError(f"{folder}: no such result folder")
@@ -114,6 +115,35 @@ def load_result(folder: str | Path) -> tuple[dict[str, Any], dict[str, np.ndarra
         data = json.loads(meta.read_text())
         with np.load(npz) as z:
             arrays = {k: z[k] for k in z.files}
-    except (ValueError, OSError) as exc:
-        raise ResultError(f"{folder}: unreadable result: {exc}") from None
+    except (ValueError, OSError, EOFError, KeyError, zipfile.BadZipFile) as exc:  # a truncated or damaged file
+        raise ResultError(f"{folder}: damaged result: {exc}") from None
+    if not isinstance(data, dict):
+        raise ResultError(f"{folder}: damaged result: result.json holds a {type(data).__name__}, not an object")
+    check_motion_arrays(arrays, f"{folder}/motion.npz")
     return data, arrays
+
+
+def check_motion_arrays(arrays: dict[str, np.ndarray], where: str, width: int | None = None) -> None:
+    """The motion's arrays as :meth:`Result.arrays` writes them, or ResultError naming ``where`` and the fault:
+    ``t`` (K,) rising and finite, K >= 2; ``q`` and ``qd`` (K, n) finite, n = ``width`` when given."""
+    for key in ("t", "q", "qd"):
+        if key not in arrays:
+            raise ResultError(f"{where}: damaged result: no '{key}' array")
+    t, q, qd = (np.asarray(arrays[k]) for k in ("t", "q", "qd"))
+    if t.ndim != 1 or len(t) < 2 or not np.issubdtype(t.dtype, np.number):
+        raise ResultError(f"{where}: damaged result: 't' must hold at least 2 sample times (holds shape {t.shape})")
+    if not np.all(np.isfinite(t)) or np.any(np.diff(t) <= 0):
+        raise ResultError(f"{where}: damaged result: 't' must be finite and rising")
+    for key, a in (("q", q), ("qd", qd)):
+        if a.ndim != 2 or a.shape[0] != len(t) or not np.issubdtype(a.dtype, np.number):
+            raise ResultError(f"{where}: damaged result: '{key}' has shape {a.shape}, not ({len(t)}, joints)")
+        if not np.all(np.isfinite(a)):
+            raise ResultError(f"{where}: damaged result: '{key}' holds a NaN or an infinity")
+    if qd.shape != q.shape:
+        raise ResultError(f"{where}: damaged result: 'qd' has shape {qd.shape}, 'q' {q.shape}")
+    base = arrays.get("base")
+    if base is not None and (np.ndim(base) != 2 or len(base) != len(t) or not np.all(np.isfinite(base))):
+        raise ResultError(f"{where}: damaged result: 'base' has shape {np.shape(base)} or a non-finite value, "
+                          f"not ({len(t)}, pose)")
+    if width is not None and q.shape[1] != width:
+        raise ResultError(f"{where}: damaged result: 'q' has {q.shape[1]} columns, the robot {width} joints")
