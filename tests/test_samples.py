@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -137,3 +138,46 @@ def test_a_non_unit_quaternion_and_a_stray_duration_are_refused(tmp_path, cli, o
     raw["path"]["duration"] = 5.0
     (tmp_path / "run.yaml").write_text(yaml.safe_dump(raw))
     one_line_error(cli("run", str(tmp_path / "run.yaml")), "path.duration", "from the file")
+
+
+def _turning_tool(tmp_path, turn: float) -> Path:
+    """A UR5 pose path whose tool turns ``turn`` rad about the world z while it moves 5 cm, as a CSV."""
+    cfg = pmke.load_config(ARMS / "ur5_pose_line.yaml")
+    P = cfg.robot.frame_placement(cfg.q_init)
+    t = np.linspace(0, 8, 81)
+    s = 0.5 * (1 - np.cos(np.pi * t / 8))
+    p = P.translation + np.outer(s, [0.05, 0.0, 0.0])
+    quats = [pin.Quaternion(pin.exp3(np.array([0, 0, turn]) * si) @ P.rotation) for si in s]
+    xyzw = np.array([[q.x, q.y, q.z, q.w] for q in quats])
+    np.savetxt(tmp_path / "turn.csv", np.column_stack([t, p, xyzw]), delimiter=",",
+               header="t,x,y,z,qx,qy,qz,qw", comments="")
+    raw = yaml.safe_load((ARMS / "ur5_pose_line.yaml").read_text())
+    raw["path"] = {"type": "samples", "file": "turn.csv"}
+    (tmp_path / "turn.yaml").write_text(yaml.safe_dump(raw))
+    return tmp_path / "turn.yaml"
+
+
+def test_a_tool_turning_past_pi_is_interpolated_without_a_jump(tmp_path):
+    """3.5 rad about z: measured against the first sample the rotation folds back below pi at 3.14 rad; by
+    continuity the reference keeps turning the same way, every step as small as its neighbours'."""
+    path = pmke.load_config(_turning_tool(tmp_path, 3.5)).path
+    t = np.linspace(0, 8, 801)
+    R = [pin.exp3(x[3:]) for x in path.sample(t)[0]]
+    steps = np.array([np.linalg.norm(pin.log3(R[k + 1] @ R[k].T)) for k in range(len(R) - 1)])
+    assert steps.max() < 0.01  # the largest step of the smooth profile is 3.5 pi / 2 / 800 = 0.0069 rad
+    total = sum(pin.log3(R[k + 1] @ R[k].T)[2] for k in range(len(R) - 1))  # about world z, summed
+    assert total == pytest.approx(3.5, abs=1e-3)
+    result = pmke.plan(pmke.load_config(tmp_path / "turn.yaml"), "lsv")
+    assert result.ok and result.metrics["max_orientation_error"] < 1e-9
+
+
+def test_a_tool_turning_a_whole_circle_is_refused_naming_the_row(tmp_path, cli, one_line_error):
+    one_line_error(cli("run", str(_turning_tool(tmp_path, 6.4))), "turn.csv", "row", "turned", "split the path")
+
+
+def test_a_csv_with_a_byte_order_mark_reads_as_without(tmp_path):
+    line, cfg = _sim1_samples(tmp_path)
+    csv_file = tmp_path / "line.csv"
+    plain = pmke.load_config(cfg).path.sample(np.linspace(0, 10, 11))[0]
+    csv_file.write_bytes(b"\xef\xbb\xbf" + csv_file.read_bytes())  # what spreadsheets write first
+    np.testing.assert_array_equal(pmke.load_config(cfg).path.sample(np.linspace(0, 10, 11))[0], plain)

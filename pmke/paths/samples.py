@@ -16,9 +16,12 @@ reference has continuous velocity and acceleration. With ``rest: true`` (the
 default) the spline is clamped, the velocity zero at both ends, as every planner's
 motion starts and ends at rest; with ``rest: false`` the end velocities are those
 the samples imply (not-a-knot). Orientations are interpolated the same way in the
-rotation vector relative to the first sample, ``r(t) = log(R(t) R_0^T)``, which is
-smooth while every sample stays within pi rad of the first (a file that turns
-further is refused). Only the reference positions (and orientations) reach the
+rotation vector relative to the first sample, ``r(t)`` with ``exp(r) = R(t) R_0^T``,
+unwrapped by continuity: of the rotation vectors of one rotation (``log`` and its
+``2 pi`` shifts along the axis) each sample takes the one nearest the previous sample's,
+so a tool may turn past pi rad from where it started without the interpolation jumping
+across the wrap. A file that turns 2 pi - 0.01 rad or more from its first sample is
+refused (split it). Only the reference positions (and orientations) reach the
 planners; the velocity and acceleration :meth:`SampledPath.sample` also gives are the
 spline's (angular ones by the SO(3) left Jacobian and a central difference).
 
@@ -42,6 +45,7 @@ from pmke.exceptions import PathError
 COLUMNS = {2: ("t", "x", "y"), 3: ("t", "x", "y", "z")}
 QUATERNION = ("qx", "qy", "qz", "qw")
 MAX_ROWS = 1_000_000
+MAX_TURN = 2 * np.pi - 1e-2  # rad from the first sample's orientation: beyond, exp's Jacobian is near singular
 START_TOLERANCE = 1e-6  # m: how far the first sample may be from the end effector at q_init
 
 
@@ -54,8 +58,7 @@ class SampledPath:
         self._p = CubicSpline(t, p, axis=0, bc_type=bc)
         self._R0 = rot[0] if rot is not None else None
         if rot is not None:
-            rel = np.array([pin.log3(R @ rot[0].T) for R in rot])
-            self._r = CubicSpline(t, rel, axis=0, bc_type=bc)
+            self._r = CubicSpline(t, relative_rotations(rot), axis=0, bc_type=bc)
         self.orientation = None if rot is None else pin.log3(rot[0])
 
     def steps(self, dt: float) -> int:
@@ -131,11 +134,25 @@ def _rotations(quat: np.ndarray, where: str) -> np.ndarray:
     if bad.size:
         raise PathError(f"{where}, row {bad[0] + 1}: quaternion norm {norms[bad[0]]:.6g}, not a unit quaternion")
     rot = np.array([pin.Quaternion(q[3], q[0], q[1], q[2]).normalized().matrix() for q in quat])
-    for k, R in enumerate(rot):
-        if np.linalg.norm(pin.log3(R @ rot[0].T)) > np.pi - 1e-3:
-            raise PathError(f"{where}, row {k + 1}: the orientation is pi rad or more from the first sample's; "
-                            "split the path")
+    turn = np.linalg.norm(relative_rotations(rot), axis=1)
+    far = np.flatnonzero(turn >= MAX_TURN)
+    if far.size:
+        raise PathError(f"{where}, row {far[0] + 1}: the orientation has turned {turn[far[0]]:.3f} rad from the "
+                        f"first sample's, {MAX_TURN:.2f} rad at most; split the path")
     return rot
+
+
+def relative_rotations(rot: np.ndarray) -> np.ndarray:
+    """Rotation vectors ``r_k`` (K, 3), ``exp(r_k) = R_k R_0^T``, unwrapped by continuity (module docstring)."""
+    out = [np.zeros(3)]
+    for R in rot[1:]:
+        r = pin.log3(R @ rot[0].T)
+        angle = np.linalg.norm(r)
+        if angle > 1e-9:  # the same rotation: r + 2 pi k r / |r|
+            axis = r / angle
+            r = min((r + 2 * np.pi * k * axis for k in (-2, -1, 0, 1, 2)), key=lambda c: np.linalg.norm(c - out[-1]))
+        out.append(r)
+    return np.array(out)
 
 
 def _read(file: Path) -> tuple[list[str] | None, np.ndarray]:
@@ -169,7 +186,7 @@ def _read(file: Path) -> tuple[list[str] | None, np.ndarray]:
 
 def _read_csv(file: Path, where: str) -> tuple[list[str], np.ndarray]:
     try:
-        with file.open(newline="", encoding="utf-8") as fh:
+        with file.open(newline="", encoding="utf-8-sig") as fh:  # a spreadsheet's byte-order mark is read
             rows = list(csv.reader(fh))
     except (OSError, UnicodeDecodeError) as exc:
         raise PathError(f"{where}: cannot read: {exc}") from None
