@@ -181,3 +181,20 @@ def test_a_csv_with_a_byte_order_mark_reads_as_without(tmp_path):
     plain = pmke.load_config(cfg).path.sample(np.linspace(0, 10, 11))[0]
     csv_file.write_bytes(b"\xef\xbb\xbf" + csv_file.read_bytes())  # what spreadsheets write first
     np.testing.assert_array_equal(pmke.load_config(cfg).path.sample(np.linspace(0, 10, 11))[0], plain)
+
+
+@pytest.mark.parametrize("suffix", [".csv", ".npy", ".npz"])
+def test_a_samples_file_past_the_row_limit_is_refused_by_its_size(tmp_path, cli, one_line_error, suffix):
+    """Counted before the file is parsed whole (a 217 MB CSV used to take 2 GB to be refused)."""
+    rows = pmke.paths.samples.MAX_ROWS + 1
+    file = tmp_path / f"big{suffix}"
+    if suffix == ".csv":
+        file.write_bytes(b"t,x,y\n" + b"0\n" * rows)
+    elif suffix == ".npy":
+        np.save(file, np.zeros((rows, 3)))
+    else:
+        np.savez(file, t=np.zeros(rows), x=np.zeros(rows), y=np.zeros(rows))
+    raw = copy.deepcopy(SIM1)
+    raw["path"] = {"type": "samples", "file": file.name}
+    (tmp_path / "run.yaml").write_text(yaml.safe_dump(raw))
+    one_line_error(cli("run", str(tmp_path / "run.yaml")), file.name, "more than 1,000,000 rows")

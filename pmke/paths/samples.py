@@ -34,6 +34,7 @@ the file and the row.
 from __future__ import annotations
 
 import csv
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -161,6 +162,7 @@ def _read(file: Path) -> tuple[list[str] | None, np.ndarray]:
     if not file.is_file():
         raise PathError(f"{where}: no such file ({file})")
     suffix = file.suffix.lower()
+    _check_size(file, suffix, where)
     try:
         if suffix == ".npy":
             data = np.load(file, allow_pickle=False)
@@ -182,6 +184,28 @@ def _read(file: Path) -> tuple[list[str] | None, np.ndarray]:
     if suffix != ".csv":
         raise PathError(f"{where}: unknown format '{suffix}'; use .csv, .npy or .npz")
     return _read_csv(file, where)
+
+
+def _check_size(file: Path, suffix: str, where: str) -> None:
+    """Refuse a file of more than MAX_ROWS rows before it is parsed whole: a CSV's lines counted in 1 MiB
+    chunks, an array's length read from its header (a .npz's members by their unpacked sizes)."""
+    rows = 0
+    try:
+        if suffix == ".csv":
+            with file.open("rb") as fh:
+                while rows <= MAX_ROWS + 1 and (chunk := fh.read(1 << 20)):
+                    rows += chunk.count(b"\n")
+            rows -= 1  # the header
+        elif suffix == ".npy":
+            shape = np.load(file, mmap_mode="r", allow_pickle=False).shape
+            rows = shape[0] if shape else 0
+        elif suffix == ".npz":
+            with zipfile.ZipFile(file) as z:
+                rows = max((i.file_size - 128) // 8 for i in z.infolist()) if z.infolist() else 0
+    except (OSError, ValueError, TypeError, zipfile.BadZipFile) as exc:
+        raise PathError(f"{where}: cannot read: {exc}") from None
+    if rows > MAX_ROWS:
+        raise PathError(f"{where}: more than {MAX_ROWS:,} rows")
 
 
 def _read_csv(file: Path, where: str) -> tuple[list[str], np.ndarray]:
