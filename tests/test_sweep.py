@@ -50,17 +50,20 @@ def _plan(name: str, planner: str, settings: dict) -> pmke.Result:
 
 
 def test_rows_equal_direct_plans_and_a_failing_task_is_an_error_row(tmp_path, cluster):
+    # 0.375 s is whole IK steps of 0.025 s but not of 0.01 s: the two fail only together, an error row
     body = {"configs": [str(PAPER / "sim1.yaml")], "planners": ["lsv", "pmke_paper"],
-            "grid": {"planner.pmke_paper.update_interval": [0.5, 0.375]}}  # 0.375 s: not whole IK steps
+            "grid": {"planner.pmke_paper.update_interval": [0.5, 0.375], "planner.dt": [0.01, 0.025]}}
     run = run_sweep(_sweep(tmp_path, body), tmp_path / "out", scheduler=cluster.scheduler_address, keep_motions=True)
     rows = pd.read_parquet(tmp_path / "out" / "results.parquet")
-    assert len(rows) == run.tasks == 3 and rows["task_id"].is_unique
+    assert len(rows) == run.tasks == 6 and rows["task_id"].is_unique
     for _, r in rows[rows["status"] == "ok"].iterrows():  # --keep-motions: each valid run's result folder
         meta, arrays = pmke.load_result(tmp_path / "out" / "motions" / r["task_id"])
         assert meta["planner"] == r["planner"] and meta["kinetic_energy_integral"] == r["cost.kinetic_energy"]
-    bad = rows[rows["planner.pmke_paper.update_interval"] == 0.375]
+    odd = rows[rows["planner.pmke_paper.update_interval"] == 0.375]
+    bad = odd[odd["planner.dt"] == 0.01]
     assert list(bad["status"]) == ["error"] and "whole multiple" in bad["message"].iloc[0]
-    for _, r in rows[rows["status"] != "error"].iterrows():
+    assert list(odd[odd["planner.dt"] == 0.025]["status"]) == ["ok"]
+    for _, r in rows[(rows["status"] != "error") & (rows["planner.dt"] == 0.01)].iterrows():
         settings = {} if r["planner"] == "lsv" else {"update_interval": 0.5}
         direct = _plan("sim1", r["planner"], settings)
         assert r["status"] == direct.status == "ok"
@@ -196,6 +199,20 @@ MALFORMED = {
                                 ["planner.pmke.horizon", "not one of the sweep's planners"]),
     "baseline multiplied": ({"configs": "c.yaml", "planners": ["pmke", "lsv"],
                              "grid": {"planner.pmke.horizon": [2, 4]}}, ["baseline", "planner.pmke.horizon"]),
+    # values no config could accept, checked as a run file's before any task runs
+    "negative horizon": ({"configs": "c.yaml", "planners": ["lsv", "pmke"], "grid": {"planner.pmke.horizon": [4, -1]}},
+                         ["grid.planner.pmke.horizon[1]", "-1", "refused by every base config", "horizon"]),
+    "zero dt": ({"configs": "c.yaml", "grid": {"planner.dt": [0.01, 0.0]}}, ["grid.planner.dt[1]", "planner.dt"]),
+    "negative duration range": ({"configs": "c.yaml", "samples": {"count": 2, "keys": {
+        "path.duration": {"uniform": [-2.0, 5.0]}}}}, ["samples.keys.path.duration.uniform[0]", "path.duration",
+                                                      "must be > 0"]),
+    "10^8 combinations": ({"configs": "c.yaml", "planners": ["lsv", "wpinv"], "grid": {
+        "planner.wpinv.corrections": list(range(1, 11)),
+        "planner.wpinv.singular_threshold": [1e-3 * (i + 1) for i in range(10)],
+        "path.length": [0.1 * (i + 1) for i in range(10)], "path.duration": [float(d) for d in range(5, 15)],
+        "robot.q_init": [[0.1 * i, 0.5, 0.5] for i in range(10)], "path.direction": [[1.0, 0.1 * i] for i in range(10)],
+        "planner.dt": [0.01 * (i + 1) for i in range(10)], "path.turns": [1.0 + i for i in range(10)]}},
+        ["200,000,000 tasks", "--max-tasks"]),
 }
 
 
@@ -295,3 +312,20 @@ def test_tune_on_several_paths_ranks_by_the_median_ratio_to_each_paths_best(tmp_
     best = min(score, key=lambda dT: sum(score[dT]) / 2)  # the median of two is their mean
     assert t.settings["prediction_step"] == best and t.paths == 2
     assert yaml.safe_load(t.config.read_text()) == {"planner": {"pmke": t.settings}}
+
+
+def test_max_tasks_caps_a_sweep_in_the_cli_and_the_api(tmp_path, cli, one_line_error):
+    sweep = _sweep(tmp_path, {"configs": [str(PAPER / "sim1.yaml")], "planners": ["lsv", "wpinv"],
+                              "grid": {"planner.dt": [0.01, 0.02]}})
+    one_line_error(cli("sweep", str(sweep), "--out", str(tmp_path / "out"), "--max-tasks", "3"),
+                   "4 tasks, more than 3")
+    assert not (tmp_path / "out").exists()
+    with pytest.raises(pmke.PmkeError, match="4 tasks, more than 3"):
+        run_sweep(sweep, tmp_path / "out", max_tasks=3)
+
+
+@pytest.mark.parametrize("bad", [{"configs": ["c.yaml"]}, ["sweep.yaml"], 3])
+def test_run_sweep_refuses_what_is_not_a_sweep_with_pmkes_own_error(tmp_path, bad):
+    with pytest.raises(pmke.PmkeError, match="sweep: expected a Sweep"):
+        run_sweep(bad, tmp_path / "out")
+    assert not (tmp_path / "out").exists()

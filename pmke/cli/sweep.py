@@ -71,7 +71,7 @@ def _artifacts(out: Path, rows: Any, meta: dict) -> list[str]:
 def _cmd_sweep(args: argparse.Namespace) -> None:
     from pmke.sweep import load_sweep, run_sweep
 
-    sweep = load_sweep(args.sweep)  # every problem of the file before anything is written
+    sweep = load_sweep(args.sweep, args.max_tasks)  # every problem of the file before anything is written
     out = check_destination(args.out)
     run = run_sweep(sweep, out, scheduler=args.scheduler, workers=args.workers, keep_motions=args.keep_motions,
                     progress=_Bar())
@@ -101,6 +101,8 @@ def add_parsers(sub: Any) -> None:
     s.add_argument("sweep", help="a sweep file (YAML: configs, planners, grid, samples, family)")
     _common(s, "folder of the table (results.parquet), summary.md and figures")
     s.add_argument("--keep-motions", action="store_true", help="also save every run's result folder in OUT/motions")
+    s.add_argument("--max-tasks", type=positive_int, default=100_000,
+                   help="refuse a sweep of more tasks than this (default 100000), counted before any runs")
     s.set_defaults(func=_cmd_sweep)
 
     t = sub.add_parser("tune", help="sweep PMKE's prediction step, horizon and update interval on a config")

@@ -28,7 +28,7 @@ from typing import Any, Protocol
 from pmke.api import plan
 from pmke.config.runfile import Config, config_from_dict
 from pmke.exceptions import SweepError
-from pmke.sweep.spec import Sweep, Task, load_sweep
+from pmke.sweep.spec import MAX_TASKS, Sweep, Task, check_values, load_sweep
 from pmke.sweep.table import Table, table_schema
 
 FLUSH_S = 2.0  # s between writes of finished rows
@@ -120,7 +120,7 @@ def _config(task: Task) -> Config:
 
 def run_sweep(sweep: Sweep | str | Path, out: str | Path, *, scheduler: str | None = None,
               workers: int | None = None, keep_motions: bool = False,
-              progress: SweepProgress | None = None) -> SweepRun:
+              progress: SweepProgress | None = None, max_tasks: int | None = None) -> SweepRun:
     """Run every task of ``sweep`` not yet in ``out``'s table (``pmke sweep``).
 
     Args:
@@ -131,8 +131,20 @@ def run_sweep(sweep: Sweep | str | Path, out: str | Path, *, scheduler: str | No
         keep_motions: also save each task's result folder in ``out/motions/TASK_ID``
             (on a cluster, ``out`` must be on a file system the workers share).
         progress: told the counts and each finished row; default: silent.
+        max_tasks: refuse a sweep of more tasks than this (default :data:`~pmke.sweep.spec.MAX_TASKS`).
     """
-    sweep = sweep if isinstance(sweep, Sweep) else load_sweep(sweep)
+    if not isinstance(sweep, (Sweep, str, os.PathLike)):
+        raise SweepError(f"sweep: expected a Sweep or a sweep file's path, got {type(sweep).__name__} "
+                         "(pmke.sweep_from_dict makes a Sweep of a mapping)")
+    if not isinstance(out, (str, os.PathLike)):
+        raise SweepError(f"out: expected a folder's path, got {type(out).__name__}")
+    if isinstance(sweep, Sweep):
+        if max_tasks is not None:
+            sweep.max_tasks = max_tasks
+        if not sweep.checked:
+            check_values(sweep)
+    else:
+        sweep = load_sweep(sweep, max_tasks if max_tasks is not None else MAX_TASKS)
     progress = progress or _Silent()
     tasks = sweep.tasks()
     table = Table(out, table_schema(sweep.keys))

@@ -21,6 +21,13 @@ A key ``planner.NAME.KEY`` multiplies only planner NAME's tasks (LSV is run once
 base config, not once per PMKE setting); every other key multiplies every planner's.
 Each task is one planner on one config with one set of values; its ``task_id`` is a
 hash of the config's content, the planner and the values, so a re-run finds it again.
+
+Before anything runs, the tasks are counted (configs x draws x grid combinations x planners, not
+expanded): past :data:`MAX_TASKS` the sweep is refused with its count unless ``max_tasks`` (``pmke
+sweep --max-tasks N``) allows it. Every swept value (each grid value, each ``choice``, both ends
+of a ``uniform`` range) is put into the base configs one at a time and checked as a run file
+is (:func:`check_values`): a value that no base config accepts is refused, naming it and the run
+file's reason. Values that fail only together run, and their tasks end as error rows.
 """
 
 from __future__ import annotations
@@ -36,7 +43,7 @@ from typing import Any
 import numpy as np
 
 from pmke.config.fields import Field, coerce, plain
-from pmke.config.runfile import config_field, load_config
+from pmke.config.runfile import config_field, config_from_dict, load_config
 from pmke.config.yamlio import read_yaml
 from pmke.costs import COSTS
 from pmke.exceptions import ConfigError, PmkeError, SweepError, did_you_mean
@@ -44,6 +51,7 @@ from pmke.planners import PLANNERS, TrackerSettings
 from pmke.sweep.family import Family, family_configs, parse_family, whole
 
 TOP_KEYS = ("configs", "planners", "baseline", "cost", "grid", "samples", "family")
+MAX_TASKS = 100_000  # a sweep counted past this is refused unless max_tasks says otherwise
 DISTRIBUTIONS = ("uniform", "choice", "perturb")
 
 
@@ -73,6 +81,8 @@ class Sweep:
     samples: dict[str, Any] | None
     family: Family | None = None
     combos: list[dict[str, Any]] | None = None  # the grid's value combinations, if not all of them
+    max_tasks: int = MAX_TASKS
+    checked: bool = False  # every swept value checked (check_values)
 
     def meta(self, tasks: int) -> dict[str, Any]:
         """What the table, the summary and the figures record of the sweep: file, task count, keys,
@@ -85,8 +95,18 @@ class Sweep:
         """Every swept dotted key, grid keys first."""
         return [*self.grid, *((self.samples or {}).get("keys", {}))]
 
+    def count(self) -> int:
+        """How many tasks :meth:`tasks` gives at most, without expanding them."""
+        combos = len(self.combos) if self.combos is not None else int(np.prod([len(v) for v in self.grid.values()]))
+        draws = self.samples["count"] if self.samples else 1
+        return len(self.configs) * draws * combos * len(self.planners)
+
     def tasks(self) -> list[Task]:
         """Every task, in order: config, then value combination, then planner; each once."""
+        count = self.count()
+        if count > self.max_tasks:
+            raise SweepError(f"{count:,} tasks, more than {self.max_tasks:,}; sweep fewer values, or allow them "
+                             "(--max-tasks N, run_sweep(max_tasks=N))")
         out: dict[str, Task] = {}
         combos = self.combos if self.combos is not None else [
             dict(zip(self.grid, values, strict=True)) for values in itertools.product(*self.grid.values())]
@@ -103,17 +123,60 @@ class Sweep:
         return list(out.values())
 
 
-def load_sweep(path: str | Path) -> Sweep:
+def load_sweep(path: str | Path, max_tasks: int = MAX_TASKS) -> Sweep:
     """Read and validate a sweep file; every problem is a one-line SweepError naming the key."""
     path = Path(path)
     if not path.is_file():
         raise SweepError(f"{path}: no such sweep file")
+    if isinstance(max_tasks, bool) or not isinstance(max_tasks, int) or max_tasks < 1:
+        raise SweepError(f"max_tasks: expected a whole number >= 1 (got {max_tasks!r})")
     try:
         sweep = sweep_from_dict(read_yaml(path), path.parent, path)
-        sweep.tasks()  # a perturbation with nothing to perturb, before anything runs
+        sweep.max_tasks = max_tasks
+        sweep.tasks()  # the count, and a perturbation with nothing to perturb, before anything runs
+        check_values(sweep)
         return sweep
     except (SweepError, ConfigError) as exc:
         raise SweepError(f"{path}: {exc}") from None
+
+
+def check_values(sweep: Sweep) -> None:
+    """Each swept value in the base configs, as a run file is checked: a value no base config accepts, alone
+    or beside any one value of another grid key (``planner.dt`` with an update interval), is a SweepError
+    naming it and the first config's reason (see the module docstring)."""
+    candidates = [(f"grid.{k}[{i}]", k, v) for k, values in sweep.grid.items() for i, v in enumerate(values)]
+    for key, (kind, arg) in ((sweep.samples or {}).get("keys") or {}).items():
+        if kind in ("uniform", "choice"):
+            ends = arg if kind == "choice" else [int(round(a)) if config_field(key)[0].kind == "int" else a
+                                                 for a in arg]
+            candidates += [(f"samples.keys.{key}.{kind}[{i}]", key, v) for i, v in enumerate(ends)]
+    for where, key, value in candidates:
+        alone = [{key: value}]
+        beside = [{key: value, k: w} for k, values in sweep.grid.items() if k != key for w in values]
+        first = None
+        for params in alone + beside:
+            refused = _refusal(sweep, params)
+            if refused is None:
+                break
+            first = first or refused
+        else:
+            raise SweepError(f"{where}: {value!r} is refused by every base config: {first}")
+    sweep.checked = True
+
+
+def _refusal(sweep: Sweep, params: dict[str, Any]) -> PmkeError | None:
+    """None if some base config accepts ``params`` as a run file would; else the first config's error."""
+    first = None
+    for name, raw, base, ident in sweep.configs:
+        owners = {config_field(k)[1] for k in params} - {None}
+        run = _task(name, ident, next(iter(owners), sweep.planners[0]), params, -1, raw, base).raw
+        folder = Path(base) if base else None
+        try:
+            config_from_dict(run, base=folder, source=folder / f"{name}.yaml" if folder else None)
+            return None
+        except PmkeError as exc:
+            first = first or exc
+    return first
 
 
 def sweep_from_dict(raw: Any, base: Path | None = None, source: Path | None = None) -> Sweep:
