@@ -329,3 +329,35 @@ def test_run_sweep_refuses_what_is_not_a_sweep_with_pmkes_own_error(tmp_path, ba
     with pytest.raises(pmke.PmkeError, match="sweep: expected a Sweep"):
         run_sweep(bad, tmp_path / "out")
     assert not (tmp_path / "out").exists()
+
+
+def _truncate_a_part(out: Path) -> None:
+    part = next((out / "results.parquet").glob("part-*.parquet"))
+    part.write_bytes(part.read_bytes()[:40])
+
+
+def _garble_sweep_json(out: Path) -> None:
+    (out / "sweep.json").write_text('{"columns": [')
+
+
+@pytest.mark.parametrize("damage,needles", [
+    (_truncate_a_part, ["1 damaged part file(s)", "move the damaged parts aside"]),
+    (_garble_sweep_json, ["sweep.json: damaged", "rows in results.parquet are kept"]),
+])
+def test_resuming_over_a_damaged_table_is_one_line_and_keeps_the_rows(tmp_path, cluster, cli, one_line_error,
+                                                                      damage, needles):
+    sweep = _sweep(tmp_path, {"configs": [str(PAPER / "sim1.yaml")], "planners": ["lsv", "wpinv"]})
+    out = tmp_path / "out"
+    run_sweep(sweep, out, scheduler=cluster.scheduler_address)
+    parts = sorted((out / "results.parquet").glob("part-*"))
+    damage(out)
+    kept = {p.name: p.read_bytes() for p in parts}
+    one_line_error(cli("sweep", str(sweep), "--out", str(out)), *needles)
+    assert {p.name: p.read_bytes() for p in sorted((out / "results.parquet").glob("part-*"))} == kept
+
+
+def test_a_file_where_the_table_belongs_is_one_line(tmp_path, cli, one_line_error):
+    sweep = _sweep(tmp_path, {"configs": [str(PAPER / "sim1.yaml")], "planners": ["lsv"]})
+    (tmp_path / "out").mkdir()
+    (tmp_path / "out" / "results.parquet").write_text("not a table")
+    one_line_error(cli("sweep", str(sweep), "--out", str(tmp_path / "out")), "damaged table", "move it aside")

@@ -62,6 +62,9 @@ class Table:
         """Hold the table's lock while the sweep writes it; check it holds the same columns."""
         if self.out.exists() and not self.out.is_dir():
             raise SweepError(f"{self.out}: exists and is not a folder")
+        if self.folder.exists() and not self.folder.is_dir():
+            raise SweepError(f"{self.folder}: damaged table: a file where the folder of part files belongs; "
+                             "move it aside, or use another --out")
         self.folder.mkdir(parents=True, exist_ok=True)
         try:
             self._lock.acquire()
@@ -78,7 +81,11 @@ class Table:
         path = self.out / "sweep.json"
         columns = [f"{f.name}: {f.type}" for f in self.schema]
         if path.is_file() and self.done_ids():  # an empty table takes any columns
-            old = json.loads(path.read_text()).get("columns")
+            try:
+                old = json.loads(path.read_text()).get("columns")
+            except (ValueError, AttributeError) as exc:
+                raise SweepError(f"{path}: damaged ({type(exc).__name__}); the rows in {TABLE} are kept: move "
+                                 "sweep.json aside and run again to rewrite it, or use another --out") from None
             if set(old or []) != set(columns):
                 diff = sorted(set(columns) ^ set(old or []))
                 raise SweepError(f"{self.out}: holds a table with other columns (differing: {', '.join(diff)}); "
@@ -89,9 +96,25 @@ class Table:
 
     def done_ids(self) -> set[str]:
         """The task ids already in the table."""
-        if not any(self.folder.glob("part-*.parquet")):
+        if not self.folder.is_dir() or not any(self.folder.glob("part-*.parquet")):
             return set()
-        return set(pq.read_table(self.folder, columns=["task_id"]).column("task_id").to_pylist())
+        try:
+            return set(pq.read_table(self.folder, columns=["task_id"]).column("task_id").to_pylist())
+        except (pa.ArrowException, OSError) as exc:
+            raise self._damaged(exc) from None
+
+    def _damaged(self, exc: Exception) -> SweepError:
+        """The one-line error of a table with unreadable parts, naming them and how to keep the other rows."""
+        bad = []
+        for part in sorted(self.folder.glob("part-*.parquet")):
+            try:
+                pq.read_metadata(part)
+            except (pa.ArrowException, OSError):
+                bad.append(part.name)
+        which = f"{len(bad)} damaged part file(s) ({', '.join(bad[:3])}{', ...' if len(bad) > 3 else ''})" \
+            if bad else f"an unreadable table ({type(exc).__name__}: {str(exc).splitlines()[0][:120]})"
+        return SweepError(f"{self.folder}: {which}; the other rows are kept: move the damaged parts aside and "
+                          "run again (their tasks run again), or use another --out")
 
     def append(self, rows: list[dict[str, Any]]) -> None:
         """Write ``rows`` as one new part file, whole or not at all."""
@@ -110,6 +133,9 @@ class Table:
         """Every row so far, as a pandas DataFrame."""
         import pandas as pd
 
-        if not any(self.folder.glob("part-*.parquet")):
+        if not self.folder.is_dir() or not any(self.folder.glob("part-*.parquet")):
             return pd.DataFrame({n: pd.Series(dtype=object) for n in self.schema.names})
-        return pq.read_table(self.folder, schema=self.schema).to_pandas()
+        try:
+            return pq.read_table(self.folder, schema=self.schema).to_pandas()
+        except (pa.ArrowException, OSError) as exc:
+            raise self._damaged(exc) from None
