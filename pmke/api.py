@@ -5,6 +5,8 @@ from __future__ import annotations
 import time
 from pathlib import Path, PurePath
 
+import numpy as np
+
 from pmke.config.runfile import Config, config_from_dict, load_config
 from pmke.evaluate import metrics, validate
 from pmke.exceptions import ConfigError
@@ -33,14 +35,20 @@ def plan(config: Config | dict | str | Path, planner: str | None = None, progres
         progress: called with a line of text now and then on long work (GLOBAL);
             default: silent.
     """
+    if planner is not None and not isinstance(planner, str):
+        raise ConfigError(f"planner: expected a planner name such as 'pmke', got {type(planner).__name__} "
+                          f"{planner!r}"[:200])
+    if progress is not None and not callable(progress):
+        raise ConfigError(f"progress: expected a function of one line of text, got {type(progress).__name__}")
     config = as_config(config)
     name = planner or config.planner
     solver = make_planner(name, config.settings(name), progress)
     start = time.perf_counter()
     motion = solver.plan(config.robot, config.path, config.q_init)
     wall = time.perf_counter() - start
-    s = metrics.series(config.robot, motion)
-    summary = metrics.summary(config.robot, motion, s)
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is the verdict's numerical_error
+        s = metrics.series(config.robot, motion)
+        summary = metrics.summary(config.robot, motion, s)
     verdict = validate.check(config.robot, motion, summary, solver.settings.singular_threshold)
     return Result(name, config.robot.name, motion, summary, s, config.echo(name), wall, verdict.status,
                   verdict.reason)

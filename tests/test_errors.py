@@ -230,3 +230,31 @@ def test_a_joint_locked_twice_is_locked_once():
 
     assert pmke.load_robot("panda", locked_joints=["panda_finger_joint1", "panda_finger_joint1",
                                                   "panda_finger_joint2"]).nv == 7
+
+
+def test_a_cost_that_overflows_is_a_status_and_never_infinity_in_json(tmp_path, cli):
+    """A torque constant of 1e-200 N m/A: the copper losses overflow. The run says numerical_error, names the
+    cost, and result.json (strict JSON) holds null where the number would be."""
+    import json
+
+    raw = yaml.safe_load((PAPER / "sim1.yaml").read_text())
+    raw["robot"]["urdf"] = str(URDF)
+    raw["motors"] = {"torque_constant": 1e-200}
+    (tmp_path / "run.yaml").write_text(yaml.safe_dump(raw))
+    proc = cli("run", str(tmp_path / "run.yaml"), "--planner", "lsv", "--out", str(tmp_path / "out"))
+    assert proc.returncode == 3 and "numerical_error" in proc.stdout and "electrical" in proc.stdout, proc.stdout
+    assert "Warning" not in proc.stderr and "Traceback" not in proc.stderr
+    text = (tmp_path / "out" / "result.json").read_text()
+    data = json.loads(text, parse_constant=lambda c: pytest.fail(f"{c} in result.json"))
+    assert data["status"] == "numerical_error" and data["costs"]["electrical"] is None
+
+
+def test_the_api_refuses_what_the_command_line_refuses(tmp_path):
+    import pmke
+
+    cfg = pmke.load_config(PAPER / "sim1.yaml")
+    with pytest.raises(pmke.PmkeError, match="planner: expected a planner name"):
+        pmke.plan(cfg, planner=["lsv"])
+    with pytest.raises(pmke.PmkeError, match="planners: no planner named"):
+        pmke.run_compare([cfg], [], out=tmp_path / "out")
+    assert not (tmp_path / "out").exists()

@@ -241,6 +241,12 @@ BASE_CASES = {
                           ["robot.base.size", "> 0"]),
     "a fixed base with a mass": ({"type": "fixed", "mass": 2.0}, ["robot.base.mass", "free"]),
     "a root link with no mass": ({"type": "free"}, ["robot.base", "root link", "mass"]),
+    "moments no body has": ({"type": "free", "mass": 2.0, "inertia": [0.1, 0.1, 0.5]},
+                            ["robot.base.inertia", "triangle inequality"]),
+    "a centre of mass 10 m off": ({"type": "free", "mass": 2.0, "inertia": [0.1], "com": [10.0, 0.0, 0.0]},
+                                  ["robot.base.com", "not near the body"]),
+    "a centre of mass 1000 km off": ({"type": "free", "mass": 2.0, "inertia": [0.1], "com": [0.0, 1e6, 0.0],
+                                      "size": [0.3, 0.3, 0.1]}, ["robot.base.com", "0.45"]),
 }
 
 

@@ -10,8 +10,10 @@
   one number Izz for a planar base, three for a diagonal, or six: ixx, iyy, izz, ixy,
   ixz, iyz): the spacecraft's body, to which the URDF's root link is attached (its
   mass adds); give both or neither (then the root link alone is the base, and must
-  have a mass and inertia);
-- ``com``: the spacecraft body's centre of mass in the base frame, m (default 0);
+  have a mass and inertia); the inertia must be positive definite and its principal moments
+  meet the triangle inequality, as a real body's do;
+- ``com``: the spacecraft body's centre of mass in the base frame, m (default 0); it must be
+  near the body: within its box (``size``) grown by its largest side, per axis;
 - ``size``: the box drawn for the base in the replay, m (default 0.3 each side);
 - ``pose``: the base at t = 0 (planar: x, y, yaw; free-flyer: x, y, z, roll, pitch, yaw; m, rad).
 
@@ -72,8 +74,12 @@ def _inertia(values: list[float], planar: bool) -> np.ndarray:
     else:
         raise ConfigError(f"robot.base.inertia: give {'1 (Izz), ' if planar else ''}3 (a diagonal) or 6 numbers "
                           f"(ixx, iyy, izz, ixy, ixz, iyz), kg m^2; got {len(values)}")
-    if np.linalg.eigvalsh(inertia)[0] <= 0:
+    moments = np.linalg.eigvalsh(inertia)
+    if moments[0] <= 0:
         raise ConfigError(f"robot.base.inertia: must be positive definite (kg m^2); got {values}")
+    if moments[0] + moments[1] < moments[2] * (1 - 1e-9):  # as for a URDF link: no body has these moments
+        raise ConfigError(f"robot.base.inertia: principal moments {', '.join(f'{m:.6g}' for m in moments)} kg m^2 "
+                          "break the triangle inequality (the two smaller must add up to the largest at least)")
     return inertia
 
 
@@ -105,8 +111,12 @@ def free_base(sec: dict[str, Any], arm: Robot, gravity_given: list[float] | None
         if com.shape != (3,):
             raise ConfigError(f"robot.base.com: give 3 numbers (m, base frame); got {len(com)}")
     size = tuple(sec["size"]) if sec["size"] is not None else DEFAULT_SIZE
-    if len(size) != 3 or not all(s > 0 for s in size):
+    if len(size) != 3 or not all(s > 0 and np.isfinite(s) for s in size):
         raise ConfigError(f"robot.base.size: give 3 numbers > 0 (m); got {list(size)}")
+    reach = np.asarray(size) / 2 + max(size)  # near: the body's box grown by its largest side all round
+    if not np.all(np.isfinite(com)) or np.any(np.abs(com) > reach):
+        raise ConfigError(f"robot.base.com: {com.tolist()} m is not near the body (size {list(size)} m): the "
+                          f"arm's mount must be within {np.round(reach, 6).tolist()} m of its centre, per axis")
     n_pose = 3 if planar else 6
     pose = np.array(sec["pose"] if sec["pose"] is not None else np.zeros(n_pose), float)
     if pose.shape != (n_pose,):

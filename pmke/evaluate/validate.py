@@ -116,6 +116,10 @@ def check(model: ArmModel, motion: Motion, metrics: dict, singular_threshold: fl
         limit = _limit_problem(model, motion)
         if limit:
             problems.append(("limits_violated", limit))
+    bad = _non_finite(metrics)
+    if bad:
+        problems.append(("numerical_error", f"{bad[0]} is not finite ({bad[1]}): it overflowed; check the inputs "
+                                            "it is computed from (the motors' constants, the masses)"))
     problems += [(s, r) for s, r in motion.trouble]
     if not problems:
         return Verdict("ok", "valid: tracks the path, within every limit, from rest to rest")
@@ -123,3 +127,16 @@ def check(model: ArmModel, motion: Motion, metrics: dict, singular_threshold: fl
     status, reason = problems[0]
     others = "; ".join(r for _, r in problems[1:])
     return Verdict(status, reason + (f"; also: {others}" if others else ""))
+
+
+def _non_finite(metrics: dict, prefix: str = "") -> tuple[str, float] | None:
+    """The first metric (dotted name, value) that is a NaN or an infinity, or None."""
+    for key, value in metrics.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict):
+            found = _non_finite(value, f"{name}.")
+            if found:
+                return found
+        elif isinstance(value, (float, np.floating)) and not np.isfinite(value):
+            return name, float(value)
+    return None

@@ -83,12 +83,25 @@ def write_folder(out: str | Path, jsons: dict[str, Any], arrays: dict[str, dict]
     """Write JSON, npz and text files into folder ``out`` whole or not at all (see :mod:`pmke.io.staging`)."""
     with staged(out) as tmp:
         for name, obj in jsons.items():
-            (tmp / name).write_text(json.dumps(obj, indent=2, default=to_plain) + "\n")
+            (tmp / name).write_text(json.dumps(finite(obj), indent=2, default=to_plain, allow_nan=False) + "\n")
         for name, arrs in (arrays or {}).items():
             np.savez_compressed(tmp / name, **arrs)
         for name, text in (texts or {}).items():
             (tmp / name).write_text(text)
     return Path(out)
+
+
+def finite(obj: Any) -> Any:
+    """``obj`` with every NaN or infinity made None (JSON has neither; the status says why it is missing)."""
+    if isinstance(obj, dict):
+        return {k: finite(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [finite(v) for v in obj]
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if np.isfinite(obj) else None
+    if isinstance(obj, np.ndarray) and obj.dtype.kind == "f":
+        return finite(obj.tolist())
+    return obj
 
 
 def to_plain(obj: Any) -> Any:

@@ -54,8 +54,10 @@ class Motors:
 
     @property
     def copper(self) -> np.ndarray:
-        """``R_j / (k_j n_j)^2``, W/(N m)^2: copper loss per squared joint torque."""
-        return self.resistance / (self.torque_constant * self.gear_ratio) ** 2
+        """``R_j / (k_j n_j)^2``, W/(N m)^2: copper loss per squared joint torque (inf where it overflows: the
+        run's verdict then says numerical_error)."""
+        with np.errstate(divide="ignore", over="ignore"):
+            return self.resistance / (self.torque_constant * self.gear_ratio) ** 2
 
     def as_dict(self) -> dict[str, Any]:
         return {k: getattr(self, k).tolist() for k in ASSUMED} | {"regeneration": self.regeneration}

@@ -52,7 +52,7 @@ def run_compare(
     table, results)`` adds (the command line adds the figures and replays), all
     of it at once. ``progress`` is called with a line per run (default: silent).
     """
-    planners = planner_names(planners) if planners else ["lsv", "pmke"]
+    planners = planner_names(planners) if planners is not None else ["lsv", "pmke"]  # as the CLI: [] is refused
     unit = get_cost(cost).unit  # the cost tabulated (every result reports every cost)
     for name in planners:
         planner_class(name)
