@@ -96,7 +96,7 @@ BLIND_COLLIDES = {"sim4_disc": "lsv", "panda_box": "pmke", "panda_shelf": "pmke"
 AWARE = {"panda_free_satellite": ("lsv",)}
 
 
-HEAVY_SCENES = ("panda_shelf", "panda_free_satellite")  # the slow set
+HEAVY_SCENES = ("panda_box", "panda_shelf", "panda_free_satellite")  # the slow set (CI runs it too)
 
 
 @pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.slow) if n in HEAVY_SCENES else n
@@ -110,6 +110,7 @@ def test_a_blind_motion_collides_where_the_aware_ones_keep_clear(name):
         assert r.metrics["min_distance"] > 0
 
 
+@pytest.mark.slow  # 15-30 s: the slow set, which CI runs too
 def test_global_finds_the_best_branch_the_post_leaves_open():
     """sim4_disc (on 200 samples): the blind optimum passes through the post; the aware one is valid and at
     or below PMKE."""
