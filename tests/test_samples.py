@@ -77,18 +77,7 @@ def test_rest_clamps_the_end_velocities_and_relative_offsets_the_samples(tmp_pat
 
 
 def test_pose_samples_turn_the_tool_and_their_rates_are_the_orientations_derivative(tmp_path):
-    cfg = pmke.load_config(ARMS / "ur5_pose_line.yaml")
-    P = cfg.robot.frame_placement(cfg.q_init)
-    t = np.linspace(0, 4, 41)
-    s = 0.5 * (1 - np.cos(np.pi * t / 4))
-    p = P.translation + np.outer(s, [0.05, 0.02, 0.0])
-    quats = [pin.Quaternion(pin.exp3(np.array([0.1, 0, 0.3]) * si) @ P.rotation) for si in s]
-    xyzw = np.array([[q.x, q.y, q.z, q.w] for q in quats])
-    np.savetxt(tmp_path / "pose.csv", np.column_stack([t, p, xyzw]), delimiter=",",
-               header="t,x,y,z,qx,qy,qz,qw", comments="")
-    raw = yaml.safe_load((ARMS / "ur5_pose_line.yaml").read_text())
-    raw["path"] = {"type": "samples", "file": "pose.csv"}
-    (tmp_path / "pose.yaml").write_text(yaml.safe_dump(raw))
+    _, t, quats = _ur5_pose_samples(tmp_path, "pose", 4.0, [0.05, 0.02, 0.0], [0.1, 0, 0.3])
     path = pmke.load_config(tmp_path / "pose.yaml").path
     # the interpolated orientation passes through every sample's
     for k in (0, 13, 40):
@@ -140,21 +129,28 @@ def test_a_non_unit_quaternion_and_a_stray_duration_are_refused(tmp_path, cli, o
     one_line_error(cli("run", str(tmp_path / "run.yaml")), "path.duration", "from the file")
 
 
-def _turning_tool(tmp_path, turn: float) -> Path:
-    """A UR5 pose path whose tool turns ``turn`` rad about the world z while it moves 5 cm, as a CSV."""
+def _ur5_pose_samples(tmp_path, name: str, duration: float, shift: list, turn: list) -> tuple[Path, np.ndarray, list]:
+    """A UR5 pose path from q_init, moving by ``shift`` (m) and turning the tool by the rotation vector ``turn``
+    (rad, world frame) on a smooth profile over ``duration`` (s), 10 samples a second, as NAME.csv; returns
+    the run file NAME.yaml that reads it, the times and the quaternions."""
     cfg = pmke.load_config(ARMS / "ur5_pose_line.yaml")
     P = cfg.robot.frame_placement(cfg.q_init)
-    t = np.linspace(0, 8, 81)
-    s = 0.5 * (1 - np.cos(np.pi * t / 8))
-    p = P.translation + np.outer(s, [0.05, 0.0, 0.0])
-    quats = [pin.Quaternion(pin.exp3(np.array([0, 0, turn]) * si) @ P.rotation) for si in s]
+    t = np.linspace(0, duration, int(round(10 * duration)) + 1)
+    s = 0.5 * (1 - np.cos(np.pi * t / duration))
+    p = P.translation + np.outer(s, shift)
+    quats = [pin.Quaternion(pin.exp3(np.array(turn, float) * si) @ P.rotation) for si in s]
     xyzw = np.array([[q.x, q.y, q.z, q.w] for q in quats])
-    np.savetxt(tmp_path / "turn.csv", np.column_stack([t, p, xyzw]), delimiter=",",
+    np.savetxt(tmp_path / f"{name}.csv", np.column_stack([t, p, xyzw]), delimiter=",",
                header="t,x,y,z,qx,qy,qz,qw", comments="")
     raw = yaml.safe_load((ARMS / "ur5_pose_line.yaml").read_text())
-    raw["path"] = {"type": "samples", "file": "turn.csv"}
-    (tmp_path / "turn.yaml").write_text(yaml.safe_dump(raw))
-    return tmp_path / "turn.yaml"
+    raw["path"] = {"type": "samples", "file": f"{name}.csv"}
+    (tmp_path / f"{name}.yaml").write_text(yaml.safe_dump(raw))
+    return tmp_path / f"{name}.yaml", t, quats
+
+
+def _turning_tool(tmp_path, turn: float) -> Path:
+    """The tool turning ``turn`` rad about the world z while it moves 5 cm in 8 s."""
+    return _ur5_pose_samples(tmp_path, "turn", 8.0, [0.05, 0.0, 0.0], [0, 0, turn])[0]
 
 
 def test_a_tool_turning_past_pi_is_interpolated_without_a_jump(tmp_path):
