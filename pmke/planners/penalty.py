@@ -138,13 +138,17 @@ class ClearancePenalty:
         """The deepest penetration at a sample, m (0 where nothing touches)."""
         return float(max(0.0, -np.min(self._distances(Q)))) if len(Q) > 1 else 0.0
 
-    def add_terms(self, Q: np.ndarray, g: np.ndarray, Hd: np.ndarray) -> None:
-        """Add the penalty's gradient and Gauss-Newton diagonal blocks for samples 1..N in place."""
+    def add_terms(self, Q: np.ndarray, g: np.ndarray, Hd: np.ndarray) -> float:
+        """Add the penalty's gradient and Gauss-Newton diagonal blocks for samples 1..N in place; returns its
+        value (:meth:`value`, from the same distances: one query a sample)."""
+        total = 0.0
         for i, q in enumerate(Q[1:], start=1):
             d, A = near_gradients(self.model, q, self.reach)
             if d.size:
                 g[i] -= self.weight * (self.reach - d) @ A
                 Hd[i] += self.weight * A.T @ A
+                total += float(np.sum((self.reach - d) ** 2))
+        return 0.5 * self.weight * total
 
     def add_terms_full(self, Q: np.ndarray, g: np.ndarray, Hd: np.ndarray) -> None:
         """As :meth:`add_terms` over each sample's ``y = (dq, db)``, the joints first, then the base's tangent

@@ -103,12 +103,10 @@ class WindowProblem:
         """The clearance penalty at the samples and at the spline's mid-spans (cost unit), its gradient and
         Gauss-Newton diagonal blocks over the samples (h+1, n) and (h+1, n, n) added in place."""
         c, (Wk, wv, wa) = self.clearance, self.midspan
-        value = c.value(Q)
-        c.add_terms(Q, g, Hd)
+        value = c.add_terms(Q, g, Hd)
         M = np.vstack([Q[0], Wk @ Q + np.outer(wv, self.ends["v_before"]) + np.outer(wa, self.a0)])
         gm, Hm = np.zeros_like(M), np.zeros((len(M), self.n, self.n))
-        value += c.value(M)
-        c.add_terms(M, gm, Hm)
+        value += c.add_terms(M, gm, Hm)
         g += Wk.T @ gm[1:]
         Hd += np.einsum("kj,kab->jab", Wk**2, Hm[1:])  # the blocks of the Gauss-Newton Hessian's diagonal
         return value
