@@ -52,6 +52,7 @@ ROBOT_FIELDS = {
     "q_init": Field("floats", None),
     "locked_joints": Field("strs", None),
     "max_acceleration": Field("floats", None),
+    "max_effort": Field("floats", None),
     "gravity": Field("floats", None),
     "torque_weights": Field("floats", None),
 }
@@ -170,9 +171,10 @@ def config_from_dict(raw: Any, base: Path | None = None, source: Path | None = N
             raise ConfigError(f"{key}: unknown section{did_you_mean(key, SECTIONS)}; a config has "
                               f"{', '.join(SECTIONS)}")
     robot_raw = raw.get("robot")
-    if isinstance(robot_raw, dict) and isinstance(robot_raw.get("max_acceleration"), (int, float)) \
-            and not isinstance(robot_raw.get("max_acceleration"), bool):  # one number for every joint
-        robot_raw = dict(robot_raw, max_acceleration=[robot_raw["max_acceleration"]])
+    for key in ("max_acceleration", "max_effort"):  # one number for every joint
+        if isinstance(robot_raw, dict) and isinstance(robot_raw.get(key), (int, float)) \
+                and not isinstance(robot_raw.get(key), bool):
+            robot_raw = dict(robot_raw, **{key: [robot_raw[key]]})
     robot_raw = dict(robot_raw) if isinstance(robot_raw, dict) else robot_raw
     bsec = base_section(robot_raw.pop("base")) if isinstance(robot_raw, dict) and "base" in robot_raw else None
     raw_collision = robot_raw.pop("collision", None) if isinstance(robot_raw, dict) else None
@@ -319,7 +321,8 @@ def _robot_echo(sec: dict, robot: Robot, q_init: np.ndarray) -> dict[str, Any]:
     return {**source, "ee_frame": robot.ee_frame, "task": robot.task, "q_init": q_init.tolist(),
             "locked_joints": list(robot.locked_joints), "max_acceleration": robot.acceleration_limit.tolist(),
             "gravity": robot.gravity.tolist(), "base": base_echo(robot),
-            **({"torque_weights": robot.torque_weights.tolist()} if robot.torque_weights is not None else {})}
+            **({"torque_weights": robot.torque_weights.tolist()} if robot.torque_weights is not None else {}),
+            **({"max_effort": robot.effort_limit.tolist()} if sec["max_effort"] is not None else {})}
 
 
 def _path_echo(sec: dict) -> dict[str, Any]:
@@ -354,6 +357,12 @@ def _robot(sec: dict, base: Path | None) -> Robot:
             raise ConfigError(f"robot.max_acceleration: give one number or {robot.nv} (one per joint of "
                               f"{robot.name}), each > 0, in rad/s^2 (m/s^2 for sliding joints); got {acc}")
         robot.set_acceleration_limit(acc if len(acc) == robot.nv else acc[0])
+    effort = sec["max_effort"]
+    if effort is not None:
+        if len(effort) not in (1, robot.nv) or not all(e > 0 for e in effort):
+            raise ConfigError(f"robot.max_effort: give one number or {robot.nv}, each > 0, in N m (N for sliding "
+                              f"joints); got {effort}")
+        robot.set_effort_limit(effort if len(effort) == robot.nv else effort[0])
     return robot
 
 

@@ -14,6 +14,7 @@ import numpy as np
 import pinocchio as pin
 
 from pmke.costs import COSTS, integral, rates
+from pmke.evaluate.effort import peak_torque
 from pmke.evaluate.reactions import base_metrics
 from pmke.evaluate.validate import accelerations
 from pmke.model.collision import Clearance, clearance
@@ -86,6 +87,7 @@ def summary(model: ArmModel, motion: Motion, s: dict[str, np.ndarray]) -> dict:
         "spectral_radius_min_time": float(motion.t[int(np.argmin(rad))]),
         "spectral_radius_max": float(np.max(rad)),
         "max_limit_violation": limit_violation(model, motion),
+        **peak_torque(model, motion),
         **base_metrics(model, motion),
         **(c.as_dict() if c is not None else {}),
     }

@@ -10,6 +10,7 @@ A motion is ``ok`` when it
   accelerations ``(qd_i - qd_{i-1}) / dt`` for i = 0..N taken with the arm at
   rest before t_0 and after t_N (``qd_{-1} = qd_N = 0``), so it starts and ends
   at rest: no step faster than ``acceleration_limit dt``;
+- asks no joint for more torque than its effort limit (:mod:`pmke.evaluate.effort`);
 - touches nothing: with collision geometry, no pair's signed distance falls below 0 at a sample
   or between two (:func:`pmke.model.collision.clearance`);
 - and its planner reported no trouble of its own (a failed window, a time limit).
@@ -116,6 +117,11 @@ def check(model: ArmModel, motion: Motion, metrics: dict, singular_threshold: fl
         limit = _limit_problem(model, motion)
         if limit:
             problems.append(("limits_violated", limit))
+        if (metrics.get("peak_torque_ratio") or 0.0) > 1 + LIMIT_TOL:
+            m = metrics
+            problems.append(("limits_violated", f"joint {m['peak_torque_joint']} needs {m['peak_torque']:.4g} N m "
+                                                f"at t = {m['peak_torque_time']:.2f} s, {m['peak_torque_ratio']:.3g} "
+                                                "times its effort limit"))
     bad = _non_finite(metrics)
     if bad:
         problems.append(("numerical_error", f"{bad[0]} is not finite ({bad[1]}): it overflowed; check the inputs "

@@ -13,8 +13,8 @@ kind of base or of joint:
 - dynamics: ``mass_matrix(q)`` (kg m^2) and ``inertia_derivative(q, a)``,
   which gives ``M(q)`` and ``d(M(q) a)/dq``; ``torques(q, v, a)`` (inverse dynamics
   with the arm's gravity, N m) and ``torque_derivatives(q, v, a)``;
-- limits: ``lower``, ``upper`` (rad or m), ``velocity_limit`` (rad/s or m/s) and
-  ``acceleration_limit`` (rad/s^2 or m/s^2).
+- limits: ``lower``, ``upper`` (rad or m), ``velocity_limit`` (rad/s or m/s),
+  ``acceleration_limit`` (rad/s^2 or m/s^2) and ``effort_limit`` (N m or N; inf: none).
 
 Evaluations are values: a caller may keep or change what it gets back.
 
@@ -46,6 +46,8 @@ class ArmModel(Protocol):
     def velocity_limit(self) -> np.ndarray: ...
     @property
     def acceleration_limit(self) -> np.ndarray: ...
+    @property
+    def effort_limit(self) -> np.ndarray: ...
 
     def integrate(self, q: np.ndarray, v: np.ndarray) -> np.ndarray: ...
     def difference(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray: ...

@@ -45,7 +45,7 @@ DEFAULT_MAX_ACCELERATION = 5.0  # rad/s^2 or m/s^2, for a joint whose arm gives 
 
 @dataclass(frozen=True)
 class JointInfo:
-    """One degree of freedom: name, kind and limits (rad or m, rad/s or m/s, rad/s^2 or m/s^2)."""
+    """One degree of freedom: name, kind and limits (rad or m, rad/s or m/s, rad/s^2 or m/s^2, N m or N)."""
 
     name: str
     kind: str
@@ -54,6 +54,7 @@ class JointInfo:
     velocity: float
     acceleration: float = DEFAULT_MAX_ACCELERATION
     continuous: bool = False  # a revolute joint without position limits (Pinocchio's unbounded joint)
+    effort: float = np.inf  # the URDF's <limit effort>; none (or 0) is no limit
 
 
 class Robot:
@@ -130,6 +131,15 @@ class Robot:
     @property
     def acceleration_limit(self) -> np.ndarray:
         return np.array([j.acceleration for j in self.joints])
+
+    @property
+    def effort_limit(self) -> np.ndarray:
+        return np.array([j.effort for j in self.joints])
+
+    def set_effort_limit(self, values: np.ndarray | float) -> None:
+        """Per-joint effort limits, N m or N (a number applies to every joint): ``robot.max_effort``."""
+        values = np.broadcast_to(np.asarray(values, float), (self.nv,))
+        self.joints = [dataclasses.replace(j, effort=float(e)) for j, e in zip(self.joints, values, strict=True)]
 
     def set_acceleration_limit(self, values: np.ndarray | float) -> None:
         """Per-joint acceleration limits, rad/s^2 or m/s^2 (a number applies to every joint)."""
@@ -281,7 +291,9 @@ def _joint_infos(model: pin.Model, name: str, acceleration: tuple[float, ...] = 
             lo, hi = float(model.lowerPositionLimit[j.idx_q]), float(model.upperPositionLimit[j.idx_q])
         vel = float(model.velocityLimit[j.idx_v]) if model.velocityLimit[j.idx_v] > 0 else np.inf
         acc = acceleration[len(infos)] if len(acceleration) > len(infos) else DEFAULT_MAX_ACCELERATION
-        infos.append(JointInfo(model.names[jid], kind, lo, hi, vel, acc, continuous=j.nq == 2))
+        effort = float(model.effortLimit[j.idx_v])
+        infos.append(JointInfo(model.names[jid], kind, lo, hi, vel, acc, continuous=j.nq == 2,
+                               effort=effort if 0 < effort < 1e10 else np.inf))
     return infos
 
 

@@ -1,0 +1,68 @@
+"""Effort limits: every motion's joint torques against the URDF's ratings (or robot.max_effort)."""
+
+from __future__ import annotations
+
+import xml.etree.ElementTree as ET
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import yaml
+
+import pmke
+
+from helpers import PAPER, URDF
+
+
+def _sim2(**robot) -> dict:
+    raw = yaml.safe_load((PAPER / "sim2.yaml").read_text())
+    raw["robot"].update(urdf=str(URDF), **robot)
+    return raw
+
+
+def _rnea_peaks(model: pin.Model, t: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """|tau| at every sample by Pinocchio's RNEA on central differences of q (an independent estimate)."""
+    data = model.createData()
+    v, a = np.gradient(q, t, axis=0), np.gradient(np.gradient(q, t, axis=0), t, axis=0)
+    return np.abs(np.array([pin.rnea(model, data, qi, vi, ai) for qi, vi, ai in zip(q, v, a, strict=True)]))
+
+
+@pytest.mark.parametrize("planner", ["lsv", "pmke"])
+def test_the_peak_torque_ratio_is_rneas_torque_over_the_urdfs_effort(planner):
+    result = pmke.plan(pmke.config_from_dict(_sim2()), planner)
+    efforts = [float(j.find("limit").get("effort")) for j in ET.parse(URDF).getroot().iter("joint")
+               if j.get("type") != "fixed"]
+    tau = _rnea_peaks(pin.buildModelFromUrdf(str(URDF)), result.motion.t, result.motion.q)
+    inside = slice(5, -5)  # the differences at the ends see no rest before and after
+    expected = (tau[inside] / efforts).max()
+    assert result.ok and result.metrics["peak_torque_ratio"] == pytest.approx(expected, rel=0.02)
+
+
+def test_a_motion_over_its_effort_limit_is_limits_violated_naming_the_joint_and_time(tmp_path, cli):
+    raw = _sim2(max_effort=1e-4)  # N m: far below what the path needs
+    result = pmke.plan(pmke.config_from_dict(raw), "lsv")
+    tau = _rnea_peaks(pin.buildModelFromUrdf(str(URDF)), result.motion.t, result.motion.q)
+    j = int(np.argmax(tau[5:-5].max(axis=0)))
+    assert result.status == "limits_violated" and f"joint{j + 1}" in result.status_reason
+    assert "times its effort limit" in result.status_reason
+    assert result.metrics["peak_torque_ratio"] == pytest.approx(tau[5:-5].max() / 1e-4, rel=0.02)
+    (tmp_path / "run.yaml").write_text(yaml.safe_dump(raw))
+    proc = cli("run", str(tmp_path / "run.yaml"), "--planner", "lsv", "--out", str(tmp_path / "out"))
+    assert proc.returncode == 3 and "limits_violated" in proc.stdout
+    assert pmke.load_result(tmp_path / "out")[0]["config"]["robot"]["max_effort"] == [1e-4] * 3
+
+
+@pytest.mark.parametrize("value,needle", [(-1.0, "each > 0"), ([1.0, 2.0], "one number or 3"), ("x", "number")])
+def test_a_bad_max_effort_is_one_line(tmp_path, cli, one_line_error, value, needle):
+    (tmp_path / "run.yaml").write_text(yaml.safe_dump(_sim2(max_effort=value)))
+    one_line_error(cli("run", str(tmp_path / "run.yaml"), "--out", str(tmp_path / "out")), "robot.max_effort", needle)
+    assert not (tmp_path / "out").exists()
+
+
+def test_an_arm_without_effort_limits_reports_no_ratio(tmp_path):
+    text = URDF.read_text().replace('effort="10"', 'effort="0"')
+    (tmp_path / "arm.urdf").write_text(text)
+    raw = _sim2()
+    raw["robot"]["urdf"] = str(tmp_path / "arm.urdf")
+    result = pmke.plan(pmke.config_from_dict(raw), "lsv")
+    assert result.ok and result.metrics["peak_torque_ratio"] is None
