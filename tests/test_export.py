@@ -133,3 +133,16 @@ def test_export_rates_and_types_are_bounded_in_the_cli_and_the_api(run_dir, cli,
             pmke.export(run_dir, "csv", rate=bad)
     with pytest.raises(pmke.PmkeError, match="format"):
         pmke.export(run_dir, ["csv"])
+
+
+@pytest.mark.parametrize("change,needle", [
+    ({"schema": "pmke-result/9"}, "schema 'pmke-result/9'"), ({"schema": None}, "schema None"),
+    ({"status": 3}, "'status' is missing or not a str"), ({"config": []}, "'config' is missing or not a dict"),
+])
+def test_a_result_of_another_schema_or_without_its_keys_is_refused_by_every_reader(run_dir, cli, one_line_error,
+                                                                                    change, needle):
+    meta = json.loads((run_dir / "result.json").read_text())
+    (run_dir / "result.json").write_text(json.dumps({**meta, **change}))
+    one_line_error(cli("export", str(run_dir)), needle)
+    one_line_error(cli("plot", str(run_dir), "--out", str(run_dir.parent / "figs")), needle)
+    assert not (run_dir.parent / "figs").exists()

@@ -116,7 +116,8 @@ def to_plain(obj: Any) -> Any:
 
 
 def load_result(folder: str | Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
-    """Read back a result folder: (result.json as dict, motion arrays), checked (:func:`check_motion_arrays`)."""
+    """Read back a result folder: (result.json as dict, motion arrays), checked: the schema version, the keys
+    readers need (``status``, ``planner``, ``config``) and the arrays (:func:`check_motion_arrays`)."""
     folder = Path(folder)
     if not folder.is_dir():
         raise ResultError(f"{folder}: no such result folder")
@@ -132,6 +133,12 @@ def load_result(folder: str | Path) -> tuple[dict[str, Any], dict[str, np.ndarra
         raise ResultError(f"{folder}: damaged result: {exc}") from None
     if not isinstance(data, dict):
         raise ResultError(f"{folder}: damaged result: result.json holds a {type(data).__name__}, not an object")
+    if data.get("schema") != SCHEMA:
+        raise ResultError(f"{folder}: result.json is schema {data.get('schema')!r}, not {SCHEMA!r} (another pmke "
+                          "version, or not a pmke result); plan it again")
+    for key, kind in (("status", str), ("planner", str), ("config", dict)):
+        if not isinstance(data.get(key), kind):
+            raise ResultError(f"{folder}: damaged result: result.json's '{key}' is missing or not a {kind.__name__}")
     check_motion_arrays(arrays, f"{folder}/motion.npz")
     return data, arrays
 
