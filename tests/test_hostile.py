@@ -138,3 +138,27 @@ def test_a_samples_file_of_any_text_plans_or_is_refused_in_one_line(cli, lines, 
     (folder / "run.yaml").write_text(yaml.safe_dump(raw))
     out = folder / "out"
     _keeps_the_promise(cli("run", str(folder / "run.yaml"), "--planner", "lsv", "--out", str(out)), out)
+
+
+SWEEP = {"configs": [str(PAPER / "sim1.yaml")], "planners": ["lsv", "pmke"], "baseline": "lsv",
+         "grid": {"planner.pmke.horizon": [2, 4]},
+         "samples": {"count": 2, "seed": 1, "keys": {"path.duration": {"uniform": [8.0, 12.0]}}}}
+SWEEP_PLACES = _leaves(SWEEP) + [("grid", "planner.dt"), ("samples", "keys", "robot.q_init"), ("family",),
+                                 ("grid", "path.length"), ("cost",)]
+
+
+@SETTINGS
+@given(place=st.sampled_from(SWEEP_PLACES), value=HOSTILE)
+def test_a_sweep_file_with_any_value_anywhere_loads_or_is_refused_in_one_line(place, value):
+    """The sweep file's border (pmke sweep reads it first, before any cluster or folder): a Sweep whose tasks
+    expand, or a SweepError naming the file."""
+    import pmke
+
+    folder = Path(tempfile.mkdtemp())
+    (folder / "s.yaml").write_text(yaml.safe_dump(_put(SWEEP, place, value)))
+    try:
+        sweep = pmke.load_sweep(folder / "s.yaml")
+    except pmke.PmkeError as exc:
+        assert str(folder / "s.yaml") in str(exc) and "\n" not in str(exc)
+        return
+    assert sweep.tasks()

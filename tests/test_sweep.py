@@ -199,6 +199,7 @@ MALFORMED = {
                                 ["planner.pmke.horizon", "not one of the sweep's planners"]),
     "baseline multiplied": ({"configs": "c.yaml", "planners": ["pmke", "lsv"],
                              "grid": {"planner.pmke.horizon": [2, 4]}}, ["baseline", "planner.pmke.horizon"]),
+    "a list for the cost": ({"configs": "c.yaml", "cost": []}, ["cost", "unknown cost"]),  # found by test_hostile
     # values no config could accept, checked as a run file's before any task runs
     "negative horizon": ({"configs": "c.yaml", "planners": ["lsv", "pmke"], "grid": {"planner.pmke.horizon": [4, -1]}},
                          ["grid.planner.pmke.horizon[1]", "-1", "refused by every base config", "horizon"]),

@@ -194,10 +194,10 @@ def sweep_from_dict(raw: Any, base: Path | None = None, source: Path | None = No
         raise SweepError("configs: give run files (or globs), or a family of random paths")
     planners = _planners(raw.get("planners", ["lsv", "pmke"]))
     baseline = raw.get("baseline", planners[0])
-    if baseline not in planners:
+    if not isinstance(baseline, str) or baseline not in planners:
         raise SweepError(f"baseline: '{baseline}' is not one of the sweep's planners ({', '.join(planners)})")
     cost = raw.get("cost", "kinetic_energy")
-    if cost not in COSTS:
+    if not isinstance(cost, str) or cost not in COSTS:
         raise SweepError(f"cost: unknown cost '{cost}'{did_you_mean(cost, COSTS)}; known: {', '.join(COSTS)}")
     if "grid" in raw and not raw["grid"]:
         raise SweepError("grid: expected at least one dotted config key with its values")
