@@ -362,3 +362,16 @@ def test_a_file_where_the_table_belongs_is_one_line(tmp_path, cli, one_line_erro
     (tmp_path / "out").mkdir()
     (tmp_path / "out" / "results.parquet").write_text("not a table")
     one_line_error(cli("sweep", str(sweep), "--out", str(tmp_path / "out")), "damaged table", "move it aside")
+
+
+@pytest.mark.parametrize("kwargs,needle", [
+    ({"source": {"robot": {}}}, "source: expected a path"), ({"out": 3}, "out: expected a path"),
+    ({"ranges": {"horizn": [2]}}, "ranges.horizn"), ({"ranges": {"horizon": [2.5]}}, "whole numbers"),
+    ({"ranges": {"prediction_step": "0.5"}}, "non-empty list"), ({"ranges": {"update_interval": []}}, "non-empty"),
+    ({"with_global": "no"}, "with_global"),
+])
+def test_tune_refuses_in_the_api_what_the_command_line_refuses(tmp_path, kwargs, needle):
+    args = {"source": PAPER / "sim1.yaml", "out": tmp_path / "out", **kwargs}
+    with pytest.raises(pmke.PmkeError, match=needle):
+        pmke.tune(args.pop("source"), args.pop("out"), **args)
+    assert not (tmp_path / "out").exists()

@@ -10,6 +10,7 @@ the config with those settings, ``results.parquet`` and ``summary.md`` the sweep
 from __future__ import annotations
 
 import dataclasses
+import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -19,7 +20,7 @@ import yaml
 
 from pmke.config.runfile import config_field, config_from_dict, load_config
 from pmke.config.yamlio import read_yaml
-from pmke.exceptions import ConfigError, SettingsError, SweepError
+from pmke.exceptions import ConfigError, SettingsError, SweepError, did_you_mean
 from pmke.io.staging import write_text_atomic
 from pmke.planners import PLANNERS
 from pmke.sweep.run import SweepRun, run_sweep
@@ -52,6 +53,7 @@ def tune(source: str | Path, out: str | Path, ranges: dict[str, list] | None = N
     over the paths, of its cost over the best setting's on that path; settings valid on more
     paths rank first.
     """
+    _check_arguments(source, out, ranges, with_global)
     path = Path(source)
     base = _paths(path)
     cfgs = [config_from_dict(raw, base=Path(b) if b else None) for _, raw, b, _ in base.configs]
@@ -75,6 +77,27 @@ def tune(source: str | Path, out: str | Path, ranges: dict[str, list] | None = N
     raw = _tuned_raw(path, settings) if base.source is None else {"planner": {"pmke": settings}}
     tuned = write_text_atomic(Path(out) / "tuned.yaml", yaml.safe_dump(raw, sort_keys=False))
     return Tuned(settings, cost, float(tuned_costs.median()), references, len(cfgs), tuned, res)
+
+
+def _check_arguments(source: Any, out: Any, ranges: Any, with_global: Any) -> None:
+    """The API's arguments refused as the command line refuses them (SweepError, one line)."""
+    for name, value in (("source", source), ("out", out)):
+        if not isinstance(value, (str, os.PathLike)):
+            raise SweepError(f"tune: {name}: expected a path (str or pathlib.Path), got {type(value).__name__}")
+    if not isinstance(with_global, bool):
+        raise SweepError(f"tune: with_global: expected true or false, got {with_global!r}")
+    if ranges is None:
+        return
+    if not isinstance(ranges, dict):
+        raise SweepError(f"tune: ranges: expected a mapping of {', '.join(RANGES)} to lists of values")
+    for key, values in ranges.items():
+        if key not in RANGES:
+            raise SweepError(f"tune: ranges.{key}: not one of {', '.join(RANGES)}{did_you_mean(key, RANGES)}")
+        numbers = isinstance(values, list) and values and all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
+        if not numbers or (key == "horizon" and any(v != int(v) for v in values)):
+            kind = "whole numbers" if key == "horizon" else "numbers"
+            raise SweepError(f"tune: ranges.{key}: expected a non-empty list of {kind}, got {values!r}"[:200])
 
 
 def _paths(path: Path) -> Sweep:
