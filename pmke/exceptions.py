@@ -17,6 +17,22 @@ class PmkeError(Exception):
         super().__init__(" ".join(str(message).split()))
 
 
+def expect_path(where: str, value, error: type[PmkeError]):  # noqa: ANN001, ANN201
+    """``value`` if it is a path (str or os.PathLike), else ``error`` naming ``where``: the API's border."""
+    import os
+
+    if isinstance(value, (str, os.PathLike)):
+        return value
+    raise error(f"{where}: expected a path (str or pathlib.Path), got {type(value).__name__}")
+
+
+def expect_name(where: str, value, error: type[PmkeError]) -> str:  # noqa: ANN001
+    """``value`` if it is a str, else ``error`` naming ``where``: the API's border for names."""
+    if isinstance(value, str):
+        return value
+    raise error(f"{where}: expected a name (a str), got {type(value).__name__} {value!r}"[:200])
+
+
 def did_you_mean(word: str, choices) -> str:
     """`` (did you mean 'x'?)`` for the nearest of ``choices``, or an empty string."""
     import difflib

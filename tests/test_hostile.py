@@ -162,3 +162,44 @@ def test_a_sweep_file_with_any_value_anywhere_loads_or_is_refused_in_one_line(pl
         assert str(folder / "s.yaml") in str(exc) and "\n" not in str(exc)
         return
     assert sweep.tasks()
+
+
+API_HOSTILE = [None, 3, -1.0, math.nan, "x", [], ["lsv"], {}, {"a": 1}, True, b"x", object()]
+
+
+def _api_calls(cfg, run: Path) -> dict:
+    import pmke
+
+    return {
+        "load_config": lambda v: pmke.load_config(v), "config_from_dict": lambda v: pmke.config_from_dict(v),
+        "load_robot": lambda v: pmke.load_robot(v), "plan.config": lambda v: pmke.plan(v, "lsv"),
+        "plan.planner": lambda v: pmke.plan(cfg, v), "plan.progress": lambda v: pmke.plan(cfg, "lsv", v),
+        "run_compare.configs": lambda v: pmke.run_compare(v, ["lsv"]),
+        "run_compare.planners": lambda v: pmke.run_compare([cfg], v),
+        "run_compare.out": lambda v: pmke.run_compare([cfg], ["lsv"], out=v),
+        "run_compare.cost": lambda v: pmke.run_compare([cfg], ["lsv"], cost=v),
+        "export.run": lambda v: pmke.export(v), "export.format": lambda v: pmke.export(run, v),
+        "export.out": lambda v: pmke.export(run, "csv", v), "export.rate": lambda v: pmke.export(run, "csv", None, v),
+        "load_result": lambda v: pmke.load_result(v), "make_planner": lambda v: pmke.make_planner(v),
+        "get_cost": lambda v: pmke.get_cost(v), "load_sweep": lambda v: pmke.load_sweep(v),
+    }
+
+
+def test_every_api_entry_takes_any_argument_or_raises_pmkes_own_error(tmp_path):
+    """18 entries x 12 values of the wrong kind: a result, or a PmkeError (the CLI's exit 2), never TypeError."""
+    import pmke
+
+    raw = copy.deepcopy(SIM1)
+    raw["path"] = yaml.safe_load((PAPER / "sim1.yaml").read_text())["path"]
+    cfg = pmke.config_from_dict(raw)
+    run = pmke.plan(cfg, "lsv").save(tmp_path / "run")
+    wrong = []
+    for name, call in _api_calls(cfg, run).items():
+        for value in API_HOSTILE:
+            try:
+                call(value)
+            except pmke.PmkeError:
+                pass
+            except Exception as exc:  # noqa: BLE001 - what the test is looking for
+                wrong.append(f"{name}({value!r}): {type(exc).__name__}: {exc}"[:160])
+    assert not wrong, "\n".join(wrong)

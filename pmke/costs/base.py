@@ -9,7 +9,7 @@ from typing import ClassVar
 
 import numpy as np
 
-from pmke.exceptions import PmkeError, did_you_mean
+from pmke.exceptions import PmkeError, did_you_mean, expect_name
 from pmke.model.interface import ArmModel
 
 _FD = 1e-6  # finite-difference step for the q-Hessian of a rate, rad
@@ -146,6 +146,7 @@ def get_cost(name: str | Cost) -> Cost:
     """The registered cost called ``name`` (a :class:`Cost` is returned as it is)."""
     if isinstance(name, Cost):
         return name
+    expect_name("cost", name, UnknownCost)
     if "+" in name or "*" in name:
         return weighted_sum(name)
     if name not in COSTS:

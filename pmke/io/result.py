@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from pmke.exceptions import ResultError
+from pmke.exceptions import ResultError, expect_path
 from pmke.io.staging import staged
 from pmke.planners.motion import Motion
 
@@ -118,7 +118,7 @@ def to_plain(obj: Any) -> Any:
 def load_result(folder: str | Path) -> tuple[dict[str, Any], dict[str, np.ndarray]]:
     """Read back a result folder: (result.json as dict, motion arrays), checked: the schema version, the keys
     readers need (``status``, ``planner``, ``config``) and the arrays (:func:`check_motion_arrays`)."""
-    folder = Path(folder)
+    folder = Path(expect_path("result folder", folder, ResultError))
     if not folder.is_dir():
         raise ResultError(f"{folder}: no such result folder")
     meta, npz = folder / "result.json", folder / "motion.npz"

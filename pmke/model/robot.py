@@ -32,7 +32,7 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from pmke.exceptions import RobotError
+from pmke.exceptions import RobotError, expect_path
 from pmke.model import registry
 from pmke.model.urdf import read_urdf
 
@@ -325,7 +325,7 @@ def load_robot(
         locked_joints: joints held at their neutral value (default: the registry's,
             such as Panda's fingers).
     """
-    path, entry = resolve(source, base)
+    path, entry = resolve(expect_path("robot", source, RobotError), base)
     facts = read_urdf(path)
     package_dirs: tuple[str, ...] = (str(path.parent),)
     if entry is not None:

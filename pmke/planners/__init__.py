@@ -6,7 +6,7 @@ class (:mod:`pmke.planners.settings`): ``PLANNERS[name](settings).plan(model, pa
 
 from __future__ import annotations
 
-from pmke.exceptions import PlannerError, did_you_mean
+from pmke.exceptions import PlannerError, did_you_mean, expect_name
 from pmke.planners.base import Planner, Progress, Tracker, run_tracking
 from pmke.planners.lsv import LSV
 from pmke.planners.predictive.planner import PMKE, PaperPMKE
@@ -21,7 +21,7 @@ SHARED_SETTINGS = ("dt",)  # one value for every planner of a config: they plan 
 
 def planner_class(name: str) -> type[Planner]:
     """The planner class called ``name``, or a PlannerError with the nearest name."""
-    if name not in PLANNERS:
+    if expect_name("planner", name, PlannerError) not in PLANNERS:
         raise PlannerError(f"unknown planner '{name}'{did_you_mean(name, PLANNERS)}; known: {', '.join(PLANNERS)}")
     return PLANNERS[name]
 

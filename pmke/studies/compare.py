@@ -14,7 +14,7 @@ from pathlib import Path
 from pmke.api import as_config, plan
 from pmke.config.runfile import Config
 from pmke.costs import get_cost
-from pmke.exceptions import ConfigError, PmkeError
+from pmke.exceptions import ConfigError, PmkeError, expect_path
 from pmke.io.result import Result, write_folder
 from pmke.io.staging import staged
 from pmke.model.floating import is_floating
@@ -58,6 +58,11 @@ def run_compare(
         planner_class(name)
     if isinstance(configs, (str, Path, Config, dict)):
         configs = [configs]
+    if not isinstance(configs, (list, tuple)) or not configs:
+        raise ConfigError(f"configs: expected run files, Configs or mappings (one or a non-empty list), got "
+                          f"{type(configs).__name__}")
+    if out is not None:
+        expect_path("out", out, ConfigError)
     loaded = [as_config(c) for c in configs]
     for cfg in loaded:
         for name in planners:

@@ -46,7 +46,7 @@ from pmke.config.fields import Field, coerce, plain
 from pmke.config.runfile import config_field, config_from_dict, load_config
 from pmke.config.yamlio import read_yaml
 from pmke.costs import COSTS
-from pmke.exceptions import ConfigError, PmkeError, SweepError, did_you_mean
+from pmke.exceptions import ConfigError, PmkeError, SweepError, did_you_mean, expect_path
 from pmke.planners import PLANNERS, TrackerSettings
 from pmke.sweep.family import Family, family_configs, parse_family, whole
 
@@ -125,7 +125,7 @@ class Sweep:
 
 def load_sweep(path: str | Path, max_tasks: int = MAX_TASKS) -> Sweep:
     """Read and validate a sweep file; every problem is a one-line SweepError naming the key."""
-    path = Path(path)
+    path = Path(expect_path("sweep", path, SweepError))
     if not path.is_file():
         raise SweepError(f"{path}: no such sweep file")
     if isinstance(max_tasks, bool) or not isinstance(max_tasks, int) or max_tasks < 1:
