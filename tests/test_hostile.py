@@ -185,9 +185,11 @@ def _api_calls(cfg, run: Path) -> dict:
     }
 
 
-def test_every_api_entry_takes_any_argument_or_raises_pmkes_own_error(tmp_path):
+def test_every_api_entry_takes_any_argument_or_raises_pmkes_own_error(tmp_path, monkeypatch):
     """18 entries x 12 values of the wrong kind: a result, or a PmkeError (the CLI's exit 2), never TypeError."""
     import pmke
+
+    monkeypatch.chdir(tmp_path)  # "x" is a valid folder name: what it writes stays in the test's folder
 
     raw = copy.deepcopy(SIM1)
     raw["path"] = yaml.safe_load((PAPER / "sim1.yaml").read_text())["path"]
