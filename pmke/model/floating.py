@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from pmke.model.robot import _LWA, Robot, _frame_id
+from pmke.model.robot import Robot, _frame_id, frame_jacobian, frame_points, symmetric
 
 SEGMENT_QUADRATURE = np.polynomial.legendre.leggauss(3)  # nodes and weights on [-1, 1] of a segment's twist
 _FD = 1e-6  # rad: finite-difference step of d(H* a)/dq and of the base along a segment
@@ -117,9 +117,7 @@ class FloatingArm(Robot):
         key = np.asarray(q, float).tobytes()
         if self._gcache is not None and self._gcache[0] == key:
             return self._gcache[1], self._gcache[2]
-        H = pin.crba(self.fmodel, self.fdata, self.full(pin.neutral(self.root), q)).copy()
-        low = self._lower_indices
-        H[low] = H.T[low]  # crba fills the upper triangle
+        H = symmetric(pin.crba(self.fmodel, self.fdata, self.full(pin.neutral(self.root), q)), self._lower_indices)
         G = -np.linalg.solve(H[: self.nb, : self.nb], H[: self.nb, self.nb:])
         self._gcache = (key, G, H)
         return G, H
@@ -205,10 +203,7 @@ class FloatingArm(Robot):
         samples) the base's dependence on ``q`` along the segment is differenced (step 1e-6 rad),
         so that a solver sees the exact derivative of the constraint it solves.
         """
-        b = self.base_at(q)
-        J6 = pin.computeFrameJacobian(self.fmodel, self.fdata, self.full(b, q), self.fee, _LWA)
-        pin.updateFramePlacement(self.fmodel, self.fdata, self.fee)
-        placement = pin.SE3(self.fdata.oMf[self.fee])
+        J6, placement = frame_jacobian(self.fmodel, self.fdata, self.full(self.base_at(q), q), self.fee)
         if not self._exact_far or np.max(np.abs(np.asarray(q, float) - self.q_anchor)) <= SHORT:
             B = self._inertia(q)[0]
         else:
@@ -227,10 +222,7 @@ class FloatingArm(Robot):
 
     def joint_positions(self, q: np.ndarray) -> np.ndarray:
         """Positions of the base, every joint origin and the end effector (inertial frame), m."""
-        pin.forwardKinematics(self.fmodel, self.fdata, self.full(self.base_at(q), q))
-        pin.updateFramePlacement(self.fmodel, self.fdata, self.fee)
-        joints = [self.fdata.oMi[j].translation for j in range(1, self.fmodel.njoints)]
-        return np.array(joints + [self.fdata.oMf[self.fee].translation])
+        return frame_points(self.fmodel, self.fdata, self.full(self.base_at(q), q), self.fee, first=1)
 
     def geometry_configuration(self, q: np.ndarray, base: np.ndarray | None = None) -> np.ndarray:
         """The floating model's configuration at ``q``, the base at ``base`` (default: where the anchor puts it)."""

@@ -173,10 +173,7 @@ class Robot:
 
     def joint_positions(self, q: np.ndarray) -> np.ndarray:
         """World positions (njoints + 1, 3) of the universe, every joint origin and the end effector, m."""
-        pin.forwardKinematics(self.model, self._data, self.to_pin(np.asarray(q, float)))
-        pin.updateFramePlacement(self.model, self._data, self.frame_id)
-        joints = [self._data.oMi[j].translation for j in range(self.model.njoints)]
-        return np.array(joints + [self._data.oMf[self.frame_id].translation])
+        return frame_points(self.model, self._data, self.to_pin(np.asarray(q, float)), self.frame_id)
 
     def task_vector(self, placement: pin.SE3) -> np.ndarray:
         """Task coordinates of a placement (m, and rad for ``pose``)."""
@@ -193,9 +190,8 @@ class Robot:
 
     def kinematics(self, q: np.ndarray) -> tuple[pin.SE3, np.ndarray]:
         """End-effector placement and task Jacobian ``J`` (m x nv) at ``q``, one pass (both copies)."""
-        J6 = pin.computeFrameJacobian(self.model, self._data, self.to_pin(q), self.frame_id, _LWA)
-        pin.updateFramePlacement(self.model, self._data, self.frame_id)
-        return pin.SE3(self._data.oMf[self.frame_id]), (J6[: self.m] if self.m < 6 else J6)
+        J6, placement = frame_jacobian(self.model, self._data, self.to_pin(q), self.frame_id)
+        return placement, (J6[: self.m] if self.m < 6 else J6)
 
     def jacobian(self, q: np.ndarray) -> np.ndarray:
         """Task Jacobian: d x / d q, world-aligned, (m x nv)."""
@@ -222,9 +218,7 @@ class Robot:
     # ---- dynamics -----------------------------------------------------
     def mass_matrix(self, q: np.ndarray) -> np.ndarray:
         """Joint-space inertia matrix ``M(q)`` (CRBA), symmetric, kg m^2."""
-        M = pin.crba(self.model, self._data, self.to_pin(q)).copy()
-        M[self._lower] = M.T[self._lower]  # CRBA fills the upper triangle
-        return M
+        return symmetric(pin.crba(self.model, self._data, self.to_pin(q)), self._lower)
 
     def inertia_derivative(self, q: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``M(q)`` and ``d(M(q) a)/dq`` at fixed ``a`` from one RNEA-derivatives pass.
@@ -234,9 +228,7 @@ class Robot:
         dtau_dq, _, dtau_da = pin.computeRNEADerivatives(
             self._model_no_gravity, self._data_no_gravity, self.to_pin(q), np.zeros(self.nv), a
         )
-        M = dtau_da.copy()
-        M[self._lower] = M.T[self._lower]
-        return M, dtau_dq.copy()
+        return symmetric(dtau_da, self._lower), dtau_dq.copy()
 
     @property
     def gravity(self) -> np.ndarray:
@@ -253,9 +245,7 @@ class Robot:
     def torque_derivatives(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> tuple[np.ndarray, ...]:
         """``tau`` and its Jacobians ``dtau/dq``, ``dtau/dv``, ``dtau/da`` (= M) from one RNEA-derivatives pass."""
         dq, dv, da = pin.computeRNEADerivatives(self.model, self._data, self.to_pin(q), v, a)
-        M = da.copy()
-        M[self._lower] = M.T[self._lower]
-        return self._data.tau.copy(), dq.copy(), dv.copy(), M
+        return self._data.tau.copy(), dq.copy(), dv.copy(), symmetric(da, self._lower)
 
     def describe(self) -> dict:
         """Joints, limits, frames, DOF and the redundancy of each task space."""
@@ -267,6 +257,28 @@ class Robot:
             "frames": [f.name for f in self.model.frames],
             "redundancy": {t: self.nv - r for t, r in TASK_ROWS.items()},
         }
+
+
+def frame_jacobian(model: pin.Model, data: pin.Data, qpin: np.ndarray, fid: int) -> tuple[np.ndarray, pin.SE3]:
+    """Frame ``fid``'s Jacobian (6 x nv, world-aligned) and placement at Pinocchio's configuration ``qpin``."""
+    J6 = pin.computeFrameJacobian(model, data, qpin, fid, _LWA)
+    pin.updateFramePlacement(model, data, fid)
+    return J6, pin.SE3(data.oMf[fid])
+
+
+def frame_points(model: pin.Model, data: pin.Data, qpin: np.ndarray, fid: int, first: int = 0) -> np.ndarray:
+    """World positions of joints ``first``.. (0: the universe) and of frame ``fid`` at ``qpin``, m."""
+    pin.forwardKinematics(model, data, qpin)
+    pin.updateFramePlacement(model, data, fid)
+    return np.array([data.oMi[j].translation for j in range(first, model.njoints)] + [data.oMf[fid].translation])
+
+
+def symmetric(upper: np.ndarray, lower: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    """A copy of ``upper`` with its strict lower triangle (indices ``lower``) mirrored from the upper one: Pinocchio's
+    CRBA and RNEA derivatives fill only the upper triangle of the mass matrix."""
+    M = upper.copy()
+    M[lower] = M.T[lower]
+    return M
 
 
 def _frame_id(model: pin.Model, name: str) -> int:

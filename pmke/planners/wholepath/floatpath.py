@@ -44,6 +44,7 @@ from pmke.costs import Cost
 from pmke.model.collision import avoided
 from pmke.model.floating import SEGMENT_QUADRATURE, FloatingArm
 from pmke.model.interface import project
+from pmke.model.robot import frame_jacobian
 from pmke.planners.penalty import ClearancePenalty
 from pmke.planners.wholepath.trajopt import PathProblem
 
@@ -116,9 +117,8 @@ class FloatingPathProblem(PathProblem):
     def _frame(self, b: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, pin.SE3]:
         """The task rows of the end effector's frame Jacobian (base columns first) and its placement."""
         m = self.model
-        J6 = pin.computeFrameJacobian(m.fmodel, m.fdata, m.full(b, q), m.fee, pin.LOCAL_WORLD_ALIGNED)
-        pin.updateFramePlacement(m.fmodel, m.fdata, m.fee)
-        return (J6[: m.m] if m.m < 6 else J6), pin.SE3(m.fdata.oMf[m.fee])
+        J6, placement = frame_jacobian(m.fmodel, m.fdata, m.full(b, q), m.fee)
+        return (J6[: m.m] if m.m < 6 else J6), placement
 
     # ---- the Newton step -------------------------------------------------
     def _kkt(self, Q: np.ndarray):
