@@ -351,18 +351,15 @@ def _robot(sec: dict, base: Path | None) -> Robot:
     else:
         source = sec["name"]
     robot = load_robot(source, sec["ee_frame"], sec["task"], sec["locked_joints"], base)
-    acc = sec["max_acceleration"]
-    if acc is not None:
-        if len(acc) not in (1, robot.nv) or not all(a > 0 for a in acc):
-            raise ConfigError(f"robot.max_acceleration: give one number or {robot.nv} (one per joint of "
-                              f"{robot.name}), each > 0, in rad/s^2 (m/s^2 for sliding joints); got {acc}")
-        robot.set_acceleration_limit(acc if len(acc) == robot.nv else acc[0])
-    effort = sec["max_effort"]
-    if effort is not None:
-        if len(effort) not in (1, robot.nv) or not all(e > 0 for e in effort):
-            raise ConfigError(f"robot.max_effort: give one number or {robot.nv}, each > 0, in N m (N for sliding "
-                              f"joints); got {effort}")
-        robot.set_effort_limit(effort if len(effort) == robot.nv else effort[0])
+    for key, unit, limit in (("max_acceleration", "rad/s^2 (m/s^2 for sliding joints)", robot.set_acceleration_limit),
+                             ("max_effort", "N m (N for sliding joints)", robot.set_effort_limit)):
+        values = sec[key]
+        if values is None:
+            continue
+        if len(values) not in (1, robot.nv) or not all(v > 0 for v in values):
+            raise ConfigError(f"robot.{key}: give one number or {robot.nv} (one per joint of {robot.name}), each > 0, "
+                              f"in {unit}; got {values}")
+        limit(values if len(values) == robot.nv else values[0])
     return robot
 
 
