@@ -37,8 +37,8 @@ from scipy.interpolate import CubicSpline
 from scipy.spatial.transform import Rotation, Slerp
 
 from pmke.evaluate.validate import step_accelerations
-from pmke.exceptions import ResultError
-from pmke.io.result import check_motion_arrays, load_result
+from pmke.exceptions import ResultError, expect_path
+from pmke.io.result import load_result
 from pmke.model.floating import xyz_quaternion
 from pmke.model.robot import load_robot
 
@@ -68,8 +68,10 @@ def trajectory(run_dir: str | Path, rate: float | None = None, allow_invalid: bo
     if meta.get("status") != "ok" and not allow_invalid:
         raise ResultError(f"{folder}: the motion is not valid ({meta.get('status')}: {meta.get('status_reason')}); "
                           "not exported (allow_invalid / --allow-invalid to export it anyway)")
-    names = _joint_names(meta, folder)
-    check_motion_arrays(arrays, f"{folder}/motion.npz", width=len(names))
+    names = _joint_names(meta, folder)  # load_result checked the arrays; here only their width against the robot
+    if arrays["q"].shape[1] != len(names):
+        raise ResultError(f"{folder}/motion.npz: damaged result: 'q' has {arrays['q'].shape[1]} columns, the robot "
+                          f"{len(names)} joints")
     t, q, qd = arrays["t"], arrays["q"], arrays["qd"]
     dt = float(t[1] - t[0])
     qdd = step_accelerations(qd, dt)
@@ -116,8 +118,9 @@ def export(run_dir: str | Path, fmt: str = "csv", out: str | Path | None = None,
     """Write a result folder's motion as ``fmt`` (csv or json) to ``out`` (default RUN_DIR/trajectory.FMT)."""
     if not isinstance(fmt, str) or fmt not in FORMATS:
         raise ResultError(f"format: {fmt!r} is not one of {', '.join(FORMATS)}")
-    if not isinstance(run_dir, (str, os.PathLike)) or not isinstance(out, (str, os.PathLike, type(None))):
-        raise ResultError("run_dir and out: must be paths (str or pathlib.Path)")
+    expect_path("run_dir", run_dir, ResultError)
+    if out is not None:
+        expect_path("out", out, ResultError)
     if not Path(run_dir).is_dir():
         raise ResultError(f"{run_dir}: no such result folder")
     target = Path(out) if out is not None else Path(run_dir) / f"trajectory.{fmt}"

@@ -143,9 +143,9 @@ def load_result(folder: str | Path) -> tuple[dict[str, Any], dict[str, np.ndarra
     return data, arrays
 
 
-def check_motion_arrays(arrays: dict[str, np.ndarray], where: str, width: int | None = None) -> None:
+def check_motion_arrays(arrays: dict[str, np.ndarray], where: str) -> None:
     """The motion's arrays as :meth:`Result.arrays` writes them, or ResultError naming ``where`` and the fault:
-    ``t`` (K,) rising and finite, K >= 2; ``q`` and ``qd`` (K, n) finite, n = ``width`` when given."""
+    ``t`` (K,) rising and finite, K >= 2; ``q`` and ``qd`` (K, n) finite (a reader that knows the robot checks n)."""
     for key in ("t", "q", "qd"):
         if key not in arrays:
             raise ResultError(f"{where}: damaged result: no '{key}' array")
@@ -165,5 +165,3 @@ def check_motion_arrays(arrays: dict[str, np.ndarray], where: str, width: int | 
     if base is not None and (np.ndim(base) != 2 or len(base) != len(t) or not np.all(np.isfinite(base))):
         raise ResultError(f"{where}: damaged result: 'base' has shape {np.shape(base)} or a non-finite value, "
                           f"not ({len(t)}, pose)")
-    if width is not None and q.shape[1] != width:
-        raise ResultError(f"{where}: damaged result: 'q' has {q.shape[1]} columns, the robot {width} joints")

@@ -204,13 +204,17 @@ class FloatingArm(Robot):
         so that a solver sees the exact derivative of the constraint it solves.
         """
         J6, placement = frame_jacobian(self.fmodel, self.fdata, self.full(self.base_at(q), q), self.fee)
-        if not self._exact_far or np.max(np.abs(np.asarray(q, float) - self.q_anchor)) <= SHORT:
+        if self._near_anchor(q):
             B = self._inertia(q)[0]
         else:
             B = np.array([self.base_step(self.base_at(q - e), self.base_at(q + e)) / (2 * _FD)
                           for e in np.eye(self.nv) * _FD]).T
         J = J6[:, self.nb:] + J6[:, : self.nb] @ B
         return placement, (J[: self.m] if self.m < 6 else J)
+
+    def _near_anchor(self, q: np.ndarray) -> bool:
+        """Whether ``q`` is within SHORT of the anchor (or :meth:`approximate` is on): G(q) serves there."""
+        return not self._exact_far or np.max(np.abs(np.asarray(q, float) - self.q_anchor)) <= SHORT
 
     def base_step(self, b0: np.ndarray, b1: np.ndarray) -> np.ndarray:
         """``pin.difference`` of two base poses (the twist, own frame of ``b0``), through ``pin.log6`` of the
@@ -235,7 +239,7 @@ class FloatingArm(Robot):
         derivative of the base's pose along the segment from the anchor (:meth:`base_map_jacobians`), so
         a window's clearance gradient is the derivative of the distances it penalises.
         """
-        if not self._exact_far or np.max(np.abs(np.asarray(q, float) - self.q_anchor)) <= SHORT:
+        if self._near_anchor(q):
             B = self.base_velocity_map(q)
         else:
             B = self.base_map_jacobians(self.b_anchor, self.q_anchor, q)[2]

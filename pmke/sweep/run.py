@@ -27,7 +27,7 @@ from typing import Any, Protocol
 
 from pmke.api import plan
 from pmke.config.runfile import Config, config_from_dict
-from pmke.exceptions import SweepError
+from pmke.exceptions import SweepError, expect_path
 from pmke.sweep.spec import MAX_TASKS, Sweep, Task, check_values, load_sweep
 from pmke.sweep.table import Table, table_schema
 
@@ -136,8 +136,7 @@ def run_sweep(sweep: Sweep | str | Path, out: str | Path, *, scheduler: str | No
     if not isinstance(sweep, (Sweep, str, os.PathLike)):
         raise SweepError(f"sweep: expected a Sweep or a sweep file's path, got {type(sweep).__name__} "
                          "(pmke.sweep_from_dict makes a Sweep of a mapping)")
-    if not isinstance(out, (str, os.PathLike)):
-        raise SweepError(f"out: expected a folder's path, got {type(out).__name__}")
+    expect_path("out", out, SweepError)
     if isinstance(sweep, Sweep):
         if max_tasks is not None:
             sweep.max_tasks = max_tasks

@@ -167,8 +167,8 @@ def check_values(sweep: Sweep) -> None:
 def _refusal(sweep: Sweep, params: dict[str, Any]) -> PmkeError | None:
     """None if some base config accepts ``params`` as a run file would; else the first config's error."""
     first = None
+    owners = {config_field(k)[1] for k in params} - {None}
     for name, raw, base, ident in sweep.configs:
-        owners = {config_field(k)[1] for k in params} - {None}
         run = _task(name, ident, next(iter(owners), sweep.planners[0]), params, -1, raw, base).raw
         folder = Path(base) if base else None
         try:

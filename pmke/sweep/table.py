@@ -96,12 +96,15 @@ class Table:
 
     def done_ids(self) -> set[str]:
         """The task ids already in the table."""
-        if not self.folder.is_dir() or not any(self.folder.glob("part-*.parquet")):
+        if not self._has_parts():
             return set()
         try:
             return set(pq.read_table(self.folder, columns=["task_id"]).column("task_id").to_pylist())
         except (pa.ArrowException, OSError) as exc:
             raise self._damaged(exc) from None
+
+    def _has_parts(self) -> bool:
+        return self.folder.is_dir() and any(self.folder.glob("part-*.parquet"))
 
     def _damaged(self, exc: Exception) -> SweepError:
         """The one-line error of a table with unreadable parts, naming them and how to keep the other rows."""
@@ -133,7 +136,7 @@ class Table:
         """Every row so far, as a pandas DataFrame."""
         import pandas as pd
 
-        if not self.folder.is_dir() or not any(self.folder.glob("part-*.parquet")):
+        if not self._has_parts():
             return pd.DataFrame({n: pd.Series(dtype=object) for n in self.schema.names})
         try:
             return pq.read_table(self.folder, schema=self.schema).to_pandas()

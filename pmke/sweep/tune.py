@@ -10,7 +10,6 @@ the config with those settings, ``results.parquet`` and ``summary.md`` the sweep
 from __future__ import annotations
 
 import dataclasses
-import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -20,7 +19,7 @@ import yaml
 
 from pmke.config.runfile import config_field, config_from_dict, load_config
 from pmke.config.yamlio import read_yaml
-from pmke.exceptions import ConfigError, SettingsError, SweepError, did_you_mean
+from pmke.exceptions import ConfigError, SettingsError, SweepError, did_you_mean, expect_path
 from pmke.io.staging import write_text_atomic
 from pmke.planners import PLANNERS
 from pmke.sweep.run import SweepRun, run_sweep
@@ -82,8 +81,7 @@ def tune(source: str | Path, out: str | Path, ranges: dict[str, list] | None = N
 def _check_arguments(source: Any, out: Any, ranges: Any, with_global: Any) -> None:
     """The API's arguments refused as the command line refuses them (SweepError, one line)."""
     for name, value in (("source", source), ("out", out)):
-        if not isinstance(value, (str, os.PathLike)):
-            raise SweepError(f"tune: {name}: expected a path (str or pathlib.Path), got {type(value).__name__}")
+        expect_path(f"tune: {name}", value, SweepError)
     if not isinstance(with_global, bool):
         raise SweepError(f"tune: with_global: expected true or false, got {with_global!r}")
     if ranges is None:

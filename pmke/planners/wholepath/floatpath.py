@@ -41,7 +41,6 @@ from scipy import sparse
 from scipy.sparse.linalg import splu
 
 from pmke.costs import Cost
-from pmke.model.collision import avoided
 from pmke.model.floating import SEGMENT_QUADRATURE, FloatingArm
 from pmke.model.interface import project
 from pmke.model.robot import frame_jacobian
@@ -54,16 +53,16 @@ _FD = 1e-6  # rad: finite-difference step of the base rows' second derivatives
 class FloatingPathProblem(PathProblem):
     """The whole-path problem on a free base (see the module docstring); ``b0`` the base pose at q_0."""
 
-    clear_samples = False  # not at the model's anchor: its samples' bases are in its state (below)
-
     def __init__(self, model: FloatingArm, x_ref: np.ndarray, dts: np.ndarray, cost: Cost | str,
                  b0: np.ndarray) -> None:
         super().__init__(model, x_ref, dts, cost)
         self.b0, self.nb = np.array(b0, float), model.nb
         self._cache: tuple[bytes, np.ndarray] | None = None
-        cm = avoided(model)
-        # each sample's clearance where its own base is, over its (dq, db) in the Newton step (_kkt)
-        self.clearance = ClearancePenalty(model, cm, bases=self.bases) if cm is not None else None
+
+    def _clearance(self, collision) -> ClearancePenalty:  # noqa: ANN001
+        """Each sample's clearance where its own base is (its pose is in the state), over its (dq, db) in the
+        Newton step (:meth:`_kkt`)."""
+        return ClearancePenalty(self.model, collision, bases=self.bases)
 
     def _penalty_terms(self, Q: np.ndarray, g: np.ndarray, Hd: np.ndarray, B: np.ndarray, B2: np.ndarray) -> None:
         self.limits.add_terms(Q, g, Hd, B, B2)  # the clearance's terms involve the base: _kkt adds them

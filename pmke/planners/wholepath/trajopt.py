@@ -65,8 +65,6 @@ class PathProblem:
         cost: the cost minimised (a name or a :class:`~pmke.costs.Cost`).
     """
 
-    clear_samples = True  # collisions enter as a penalty at the samples (a free base's problem leaves them out)
-
     def __init__(self, model: ArmModel, x_ref: np.ndarray, dts: np.ndarray,
                  cost: Cost | str = "kinetic_energy") -> None:
         self.model, self.cost = model, get_cost(cost)
@@ -74,7 +72,11 @@ class PathProblem:
         self.N, self.n, self.r = len(self.dts), model.nv, model.nv - model.m
         self.limits = LimitPenalty(model, self.dts)  # its weight is set by polish()
         cm = avoided(model)
-        self.clearance = ClearancePenalty(model, cm) if cm is not None and self.clear_samples else None
+        self.clearance = self._clearance(cm) if cm is not None else None
+
+    def _clearance(self, collision) -> ClearancePenalty:  # noqa: ANN001
+        """Collisions as a penalty at the samples, the base where the model puts it."""
+        return ClearancePenalty(self.model, collision)
 
     # ---- values -----------------------------------------------------
     def energy(self, Q: np.ndarray) -> float:
