@@ -17,7 +17,7 @@ from matplotlib.figure import Figure
 
 import pmke
 from pmke.config.runfile import set_dynamics
-from pmke.costs import COSTS, TorqueCost, get_cost, rates, sample_rates
+from pmke.costs import COSTS, get_cost
 from pmke.costs.dynamic import sample_motion
 from pmke.evaluate.metrics import running_integral
 from pmke_viz.runs import Run
@@ -43,11 +43,9 @@ def _dynamic_robot(run: Run) -> pmke.Robot:
 
 def _running(run: Run, name: str) -> np.ndarray:
     """The running integral of cost ``name`` along the run, at every sample (0 at t_0)."""
-    cost, q, qd = get_cost(name), run.arrays["q"], run.arrays["qd"]
-    if isinstance(cost, TorqueCost):  # each sample's term already holds its step
-        terms = sample_rates(cost, _dynamic_robot(run), q, np.full(len(q) - 1, run.dt))[1]
-        return running_integral(terms, 1.0)
-    return running_integral(rates(cost, run.robot, q, qd), run.dt)
+    q = run.arrays["q"]
+    terms = get_cost(name).step_terms(_dynamic_robot(run), q, np.full(len(q) - 1, run.dt))
+    return running_integral(terms, 1.0)  # each sample's term already holds its step
 
 
 def _torques_and_power(run: Run, name: str) -> tuple[np.ndarray, np.ndarray]:
@@ -73,7 +71,7 @@ def cost_figures(runs: list[Run]) -> dict[str, Figure]:
     ax.grid(True, alpha=0.3)
     ax.legend()
     figs = {"cost_integral": fig}
-    if isinstance(cost, TorqueCost):
+    if cost.of_torques:
         figs["torques"], figs["power"] = _per_joint_figures(runs, name)
     return figs
 

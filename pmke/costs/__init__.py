@@ -18,8 +18,10 @@ Two kinds, one module each:
 :func:`integral` gives either kind's integral along samples. Adding a cost: one class
 in the module of its kind (subclass :class:`VelocityMetricCost` when the rate is
 ``1/2 v^T W(q) v``, :class:`TorqueCost` for a rate of the torques), decorated with
-``@register``; ``tests/test_costs.py`` and ``tests/test_torque.py`` check the
-derivatives of every registered cost of each kind against finite differences. It is
+``@register``. A cost brings its own terms over a motion (:meth:`Cost.path_integral`,
+:meth:`Cost.path_terms`, :meth:`Cost.step_terms`) and says whether it is a metric
+(:meth:`Cost.as_metric`), so no planner asks which class it is. ``tests/test_costs.py`` and
+``tests/test_torque.py`` check the derivatives of every registered cost of each kind against finite differences. It is
 then accepted as ``cost:`` by the optimising planners and reported in every
 ``result.json`` under ``costs``.
 """
@@ -27,6 +29,7 @@ then accepted as ``cost:`` by the optimising planners and reported in every
 from pmke.costs.base import (
     COSTS,
     Cost,
+    PathTerms,
     RateDerivatives,
     UnknownCost,
     VelocityMetricCost,
@@ -38,7 +41,7 @@ from pmke.costs.dynamic import Electrical, Torque, TorqueCost, sample_integral, 
 from pmke.costs.stages import StageDerivatives, integral, rates, stage, stage_derivatives, stage_derivatives_rows
 from pmke.costs.velocity import BaseRate, JointSpeed, KineticEnergy
 
-__all__ = ["BaseRate", "COSTS", "Cost", "Electrical", "JointSpeed", "KineticEnergy", "RateDerivatives",
+__all__ = ["BaseRate", "COSTS", "Cost", "Electrical", "JointSpeed", "KineticEnergy", "PathTerms", "RateDerivatives",
            "StageDerivatives", "Torque", "TorqueCost", "UnknownCost", "VelocityMetricCost", "WeightedSum", "get_cost",
            "integral", "rates", "register", "sample_integral", "sample_rates", "sample_terms", "stage",
            "stage_derivatives", "stage_derivatives_rows"]

@@ -9,6 +9,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from pmke.costs.stages import stage, stage_derivatives, stage_derivatives_rows
 from pmke.exceptions import PmkeError, did_you_mean, expect_name
 from pmke.model.interface import ArmModel
 
@@ -30,13 +31,79 @@ class RateDerivatives:
     vv: np.ndarray | None = None
 
 
+@dataclass(frozen=True)
+class PathTerms:
+    """A cost's integral over samples ``q_0..q_N`` (its unit), gradient ``g`` (N+1, n) and banded Hessian
+    blocks: diagonal ``Hd`` (N+1, n, n), ``B_k = d2/dq_{k+1}dq_k`` (N, n, n), ``B2_k = d2/dq_{k+2}dq_k``
+    (N-1, n, n; zero for a cost of the velocities). The blocks are None for a gradient alone."""
+
+    value: float
+    g: np.ndarray
+    Hd: np.ndarray | None = None
+    B: np.ndarray | None = None
+    B2: np.ndarray | None = None
+
+
 class Cost(ABC):
-    """A rate ``L(q, v)`` to integrate along a motion (see the module docstring)."""
+    """A rate ``L(q, v)`` to integrate along a motion (see the module docstring).
+
+    Every cost brings its own terms over a motion's samples (:meth:`path_integral`, :meth:`path_terms`,
+    :meth:`step_terms`) and, where it has one, its metric (:meth:`as_metric`): the planners and plots ask
+    the cost, never its class.
+    """
 
     name: ClassVar[str]
     unit: ClassVar[str]  # of the integral
     rate_unit: ClassVar[str]
     coupling: ClassVar[int] = 2  # consecutive samples one stage term couples
+    of_torques: ClassVar[bool] = False  # its rate is of the torques, so of the accelerations too
+
+    def as_metric(self) -> VelocityMetricCost | None:
+        """This cost as a velocity metric ``1/2 v^T W(q) v`` (what the weighted pseudoinverse and the metric
+        steering need), or None when its rate is not one."""
+        return None
+
+    def path_integral(self, model: ArmModel, Q: np.ndarray, dts: np.ndarray, a: float = 0.0,
+                      smooth: bool = False) -> float:
+        """The sum of the stage terms of samples ``Q`` (N+1, n) on steps ``dts`` (N,, s), in :attr:`unit`
+        (point ``a`` along each step; ``smooth``: the smoothed figure an optimiser minimises, where it differs)."""
+        return float(sum(stage(self, model, Q[k], Q[k + 1], h, a) for k, h in enumerate(dts)))
+
+    def step_terms(self, model: ArmModel, Q: np.ndarray, dts: np.ndarray) -> np.ndarray:
+        """Each sample's share of :meth:`path_integral` (N+1,): its step's term, none for the last sample."""
+        return np.append([stage(self, model, Q[k], Q[k + 1], h) for k, h in enumerate(dts)], 0.0)
+
+    def path_terms(self, model: ArmModel, Q: np.ndarray, dts: np.ndarray, a: float = 0.0, hessian: bool = True,
+                   batched: bool = True, **ends) -> PathTerms:
+        """:meth:`path_integral` with its gradient and, when ``hessian``, its Hessian blocks (:class:`PathTerms`).
+
+        ``batched``: the Hessians of all steps in one pass (:func:`~pmke.costs.stages.stage_derivatives_rows`,
+        for long motions) or one call a step (a short window); the same terms to rounding. ``ends``: what a
+        cost of the torques needs of the motion around the samples (:func:`~pmke.costs.dynamic.sample_motion`);
+        a cost of the velocities needs nothing.
+        """
+        N, n = len(Q) - 1, Q.shape[1]
+        g = np.zeros((N + 1, n))
+        if hessian and batched:
+            d = stage_derivatives_rows(self, model, Q, dts, a)
+            g[:-1] += d.g0
+            g[1:] += d.g1
+            Hd = np.zeros((N + 1, n, n))
+            Hd[:-1] += d.h00
+            Hd[1:] += d.h11
+            return PathTerms(float(np.sum(d.value)), g, Hd, d.h10.copy(), np.zeros((max(N - 1, 0), n, n)))
+        total = 0.0
+        Hd, B = (np.zeros((N + 1, n, n)), np.zeros((N, n, n))) if hessian else (None, None)
+        for k in range(N):
+            d = stage_derivatives(self, model, Q[k], Q[k + 1], dts[k], a, hessian=hessian)
+            total += d.value
+            g[k] += d.g0
+            g[k + 1] += d.g1
+            if hessian:
+                Hd[k] += d.h00
+                Hd[k + 1] += d.h11
+                B[k] = d.h10
+        return PathTerms(total, g, Hd, B, np.zeros((max(N - 1, 0), n, n)) if hessian else None)
 
     @abstractmethod
     def rate(self, model: ArmModel, q: np.ndarray, v: np.ndarray) -> float:
@@ -84,6 +151,19 @@ class VelocityMetricCost(Cost):
     """
 
     definite: ClassVar[bool] = True
+
+    def as_metric(self) -> VelocityMetricCost:
+        return self
+
+    def __mul__(self, weight: float) -> WeightedSum:
+        """``w * cost``: the cost weighted, a :class:`WeightedSum` of one term."""
+        return WeightedSum([(_weight(weight, self), self)])
+
+    __rmul__ = __mul__
+
+    def __add__(self, other: Cost) -> WeightedSum:
+        """``cost_a + cost_b``: a :class:`WeightedSum` of the terms of both (Crocoddyl's ``CostModelSum``)."""
+        return WeightedSum(_terms(self) + _terms(other))
 
     @abstractmethod
     def metric(self, model: ArmModel, q: np.ndarray) -> np.ndarray:
@@ -160,10 +240,12 @@ _TERM = re.compile(r"^\s*(?:([0-9.eE+-]+)\s*\*\s*)?([a-z_]+)\s*$")
 
 
 class WeightedSum(VelocityMetricCost):
-    """``sum_k w_k L_k`` of costs of the velocities (see the module docstring)."""
+    """``sum_k w_k L_k`` of costs of the velocities (see the module docstring), composed as objects
+    (``COSTS["kinetic_energy"] + 10 * COSTS["base_rate"]``) or read from a string (:func:`weighted_sum`)."""
 
-    def __init__(self, terms: list[tuple[float, VelocityMetricCost]], name: str) -> None:
-        self.terms, self.name = terms, name
+    def __init__(self, terms: list[tuple[float, VelocityMetricCost]], name: str | None = None) -> None:
+        self.terms = terms
+        self.name = name or " + ".join(f"{w:g} * {c.name}" for w, c in terms)
         self.definite = any(w > 0 and c.definite for w, c in terms)
         self.unit, self.rate_unit = terms[0][1].unit, terms[0][1].rate_unit
 
@@ -192,9 +274,23 @@ def weighted_sum(text: str) -> WeightedSum:
         name = m.group(2)
         if name not in COSTS:
             raise UnknownCost(f"cost '{text}': unknown cost '{name}'; known: {', '.join(COSTS)}")
-        if not isinstance(COSTS[name], VelocityMetricCost):
+        if COSTS[name].as_metric() is None:
             raise UnknownCost(f"cost '{text}': {name} is a cost of the torques; only costs of the velocities sum")
         if not np.isfinite(w) or w < 0:
             raise UnknownCost(f"cost '{text}': the weight of {name} must be >= 0 (got {w})")
         terms.append((w, COSTS[name]))
-    return WeightedSum(terms, " + ".join(f"{w:g} * {c.name}" for w, c in terms))
+    return WeightedSum(terms)
+
+
+def _terms(cost: Cost) -> list[tuple[float, VelocityMetricCost]]:
+    metric = cost.as_metric() if isinstance(cost, Cost) else None
+    if metric is None:
+        raise UnknownCost(f"{cost!r}: only costs of the velocities sum")
+    return list(metric.terms) if isinstance(metric, WeightedSum) else [(1.0, metric)]
+
+
+def _weight(w: float, cost: Cost) -> float:
+    w = float(w)
+    if not np.isfinite(w) or w < 0:
+        raise UnknownCost(f"the weight of {cost.name} must be >= 0 (got {w})")
+    return w

@@ -24,7 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pmke.costs.base import Cost, register
+from pmke.costs.base import Cost, PathTerms, register
 from pmke.model.interface import ArmModel
 from pmke.model.motors import FRICTION_SPEED, POWER_SMOOTHING, Motors, assumed_motors
 
@@ -45,6 +45,19 @@ class TorqueCost(Cost):
     """A rate ``l(tau, v)`` of the joint torques and speeds (see the module docstring)."""
 
     coupling = 3
+    of_torques = True
+
+    def path_integral(self, model: ArmModel, Q: np.ndarray, dts: np.ndarray, a: float = 0.0,
+                      smooth: bool = False) -> float:
+        return sample_integral(self, model, Q, dts, exact=not smooth)
+
+    def step_terms(self, model: ArmModel, Q: np.ndarray, dts: np.ndarray) -> np.ndarray:
+        return sample_rates(self, model, Q, dts)[1]  # each sample's rate already weighted by its step
+
+    def path_terms(self, model: ArmModel, Q: np.ndarray, dts: np.ndarray, a: float = 0.0, hessian: bool = True,
+                   batched: bool = True, **ends) -> PathTerms:
+        """:func:`sample_terms` (``a`` and ``batched`` do not apply: the terms sit on the samples)."""
+        return PathTerms(*sample_terms(self, model, Q, dts, hessian, **ends))
 
     def rate(self, model: ArmModel, q: np.ndarray, v: np.ndarray) -> float:
         raise TypeError(f"cost {self.name} depends on accelerations: use pmke.costs.integral on a motion's samples")

@@ -3,12 +3,26 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Any, Protocol
 
 import numpy as np
 
-from pmke.costs.base import Cost
-from pmke.costs.dynamic import TorqueCost, sample_integral
 from pmke.model.interface import ArmModel
+
+
+class Cost(Protocol):
+    """What a stage term needs of a cost: its rate and the rate's derivatives (:class:`pmke.costs.Cost`'s;
+    named here, not imported, because that class builds its own terms from these functions)."""
+
+    def rate(self, model: ArmModel, q: np.ndarray, v: np.ndarray) -> float: ...
+
+    def derivatives(self, model: ArmModel, q: np.ndarray, v: np.ndarray, hessian: bool = False,
+                    qq: bool = True) -> Any: ...
+
+    def derivatives_rows(self, model: ArmModel, P: np.ndarray, V: np.ndarray) -> Any: ...
+
+    def path_integral(self, model: ArmModel, Q: np.ndarray, dts: np.ndarray, a: float = 0.0,
+                      smooth: bool = False) -> float: ...
 
 
 @dataclass(frozen=True)
@@ -88,9 +102,8 @@ def integral(cost: Cost, model: ArmModel, Q: np.ndarray, dts: np.ndarray, a: flo
              smooth: bool = False) -> float:
     """Sum of the stage terms of the samples ``Q`` (N+1, n) over steps ``dts`` (N,), in ``cost.unit``.
 
-    A cost of the torques (:mod:`pmke.costs.dynamic`) sums over the samples instead; ``smooth``
-    gives the smoothed figure its optimisers minimise rather than the exact one.
+    The cost's own :meth:`~pmke.costs.base.Cost.path_integral`: a cost of the torques
+    (:mod:`pmke.costs.dynamic`) sums over the samples instead; ``smooth`` gives the smoothed figure its
+    optimisers minimise rather than the exact one.
     """
-    if isinstance(cost, TorqueCost):
-        return sample_integral(cost, model, Q, dts, exact=not smooth)
-    return float(sum(stage(cost, model, Q[k], Q[k + 1], h, a) for k, h in enumerate(dts)))
+    return cost.path_integral(model, Q, dts, a, smooth)

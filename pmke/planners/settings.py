@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from pmke.costs import COSTS, UnknownCost, VelocityMetricCost, get_cost
+from pmke.costs import COSTS, UnknownCost, get_cost
 from pmke.exceptions import SettingsError
 
 MAX_HORIZON = 50  # window NLP size grows as h^2 n; beyond this a typo, not a plan
@@ -48,8 +48,8 @@ def _named_cost(v: str) -> str | None:
 def _known_cost(v: str) -> str | None:
     problem = _named_cost(v)
     if problem is None:
-        c = get_cost(v)
-        if isinstance(c, VelocityMetricCost) and not c.definite:
+        c = get_cost(v).as_metric()
+        if c is not None and not c.definite:
             return (f"'{v}' is only semidefinite (joint motions that do not turn the base cost nothing): add a "
                     f"definite cost, e.g. kinetic_energy + 10 * base_rate")
     return problem
@@ -57,9 +57,9 @@ def _known_cost(v: str) -> str | None:
 
 def _metric_cost(v: str) -> str | None:
     known = _known_cost(v)
-    if known or isinstance(get_cost(v), VelocityMetricCost):
+    if known or get_cost(v).as_metric() is not None:
         return known
-    metric = [k for k, c in COSTS.items() if isinstance(c, VelocityMetricCost)]
+    metric = [k for k, c in COSTS.items() if c.as_metric() is not None]
     return f"'{v}' has no instantaneous weighting (its rate is not 1/2 qd'W(q)qd); wpinv takes {', '.join(metric)}"
 
 
@@ -208,7 +208,7 @@ class GlobalSettings(TrackerSettings):
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.polish_iterations is None:
-            metric = isinstance(get_cost(self.cost), VelocityMetricCost)
+            metric = get_cost(self.cost).as_metric() is not None
             object.__setattr__(self, "polish_iterations", 60 if metric else 200)
 
 

@@ -33,7 +33,7 @@ import time
 import numpy as np
 from scipy.optimize import Bounds, minimize
 
-from pmke.costs import VelocityMetricCost, get_cost
+from pmke.costs import get_cost
 from pmke.model.interface import ArmModel, project
 from pmke.paths.curves import TimedPath
 from pmke.planners.base import Planner, run_tracking
@@ -58,7 +58,7 @@ class PMKE(Planner):
         s = self.settings
         cost = get_cost(s.cost)
         # costs of the torques have no metric of their own: they steer in the inertia metric
-        metric = cost if isinstance(cost, VelocityMetricCost) else get_cost("kinetic_energy")
+        metric = cost.as_metric() or get_cost("kinetic_energy")
         return super().tracker(model, metric if s.steering == "metric" else None)
 
     def _plan(self, model: ArmModel, path: TimedPath, q_init: np.ndarray) -> Motion:

@@ -33,7 +33,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from pmke.costs import Cost, TorqueCost, get_cost, sample_terms, stage_derivatives
+from pmke.costs import Cost, get_cost
 from pmke.model.collision import avoided
 from pmke.model.interface import ArmModel
 from pmke.planners.penalty import ClearancePenalty
@@ -64,7 +64,7 @@ class WindowProblem:
         self.robot, self.cost = robot, get_cost(cost)
         # a cost of the torques: on the prediction spline (speed v0 and acceleration a0 at t0,
         # rest at the end) or on the samples' differences (the first version, docs/costs.md)
-        self.on_spline = isinstance(self.cost, TorqueCost) and torque_model == "spline"
+        self.on_spline = self.cost.of_torques and torque_model == "spline"
         self.a0 = np.zeros(robot.nv) if a0 is None else np.asarray(a0, float)
         # a cost of the torques needs the arm's speed at t0 (rad/s); the window's last sample has no term
         self.ends = {"v_before": np.zeros(robot.nv) if v0 is None else np.asarray(v0, float), "last": False}
@@ -116,17 +116,8 @@ class WindowProblem:
             total, grad, _ = spline_terms(self.cost, self.robot, Q, self.spans, self.ends["v_before"], self.a0,
                                           hessian=False)
             return total * self.scale, grad[1:].ravel() * self.scale
-        if isinstance(self.cost, TorqueCost):
-            total, grad, *_ = sample_terms(self.cost, self.robot, Q, self.spans, hessian=False, **self.ends)
-            return total * self.scale, grad[1:].ravel() * self.scale
-        grad = np.zeros_like(Q)
-        total = 0.0
-        for k in range(1, self.h + 1):
-            d = stage_derivatives(self.cost, self.robot, Q[k - 1], Q[k], self.spans[k - 1], MIDPOINT)
-            total += d.value
-            grad[k - 1] += d.g0
-            grad[k] += d.g1
-        return total * self.scale, grad[1:].ravel() * self.scale
+        t = self.cost.path_terms(self.robot, Q, self.spans, MIDPOINT, hessian=False, **self.ends)
+        return t.value * self.scale, t.g[1:].ravel() * self.scale
 
     def knot_constraint(self, k: int, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Task error at sample k (0-based, of the unknowns) and its Jacobian d e / d q, (m,), (m, n)."""

@@ -26,7 +26,6 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pmke.costs import TorqueCost, sample_terms, stage_derivatives
 from pmke.planners.predictive.splinecost import spline_terms
 from pmke.planners.predictive.window import MIDPOINT, WindowProblem
 
@@ -71,23 +70,14 @@ class _Point:
                     self.Hfull[k * n:(k + 1) * n, k * n:(k + 1) * n] += Hc[k + 1]
 
     def _cost_terms(self, p: WindowProblem, Q: np.ndarray) -> None:
-        h, n = p.h, p.n
+        n = p.n
         if p.on_spline:
             self.E, g, H = spline_terms(p.cost, p.robot, Q, p.spans, p.ends["v_before"], p.a0)
             self.g[:] = g
             self.Hfull = H[n:, n:].copy()
             return
-        if isinstance(p.cost, TorqueCost):  # three samples per term; Gauss-Newton blocks
-            self.E, self.g, self.Hd, self.Hl, self.H2 = sample_terms(p.cost, p.robot, Q, p.spans, **p.ends)
-            return
-        for k in range(h):
-            d = stage_derivatives(p.cost, p.robot, Q[k], Q[k + 1], p.spans[k], MIDPOINT, hessian=True)
-            self.E += d.value
-            self.g[k] += d.g0
-            self.g[k + 1] += d.g1
-            self.Hd[k] += d.h00
-            self.Hd[k + 1] += d.h11
-            self.Hl[k] = d.h10
+        t = p.cost.path_terms(p.robot, Q, p.spans, MIDPOINT, batched=False, **p.ends)  # costs of the torques: G-N
+        self.E, self.g, self.Hd, self.Hl, self.H2 = t.value, t.g, t.Hd, t.B, t.B2
 
     def violation(self) -> float:
         return float(np.max(np.abs(self.e)))

@@ -31,7 +31,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy.interpolate import CubicSpline, PchipInterpolator
 
-from pmke.costs import VelocityMetricCost, get_cost
+from pmke.costs import get_cost
 from pmke.exceptions import PlannerError
 from pmke.model.floating import is_floating
 from pmke.model.interface import ArmModel, redundancy
@@ -139,7 +139,7 @@ class _Run:
         pmke.deadline = self.until
         # The near-optimal starts first: their optima let the later starts be abandoned early.
         out = [("pmke", lambda: pmke.plan(robot, self.path, self.q_init).q)]
-        metric = isinstance(self.cost, VelocityMetricCost)
+        metric = self.cost.as_metric() is not None
         if not metric and self.path.duration >= 2 * FINE_WINDOW["prediction_step"] * FINE_WINDOW["horizon"]:
             # a cost of the torques has basins the default window misses (docs/costs.md): a finer window
             # first, so that the default window's start, when it is far above, is abandoned early

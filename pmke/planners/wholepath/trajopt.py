@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solveh_banded
 
-from pmke.costs import Cost, TorqueCost, get_cost, integral, sample_terms, stage_derivatives_rows
+from pmke.costs import Cost, get_cost
 from pmke.model.collision import avoided
 from pmke.model.interface import ArmModel, project, project_rows
 from pmke.planners import clock
@@ -81,7 +81,7 @@ class PathProblem:
     # ---- values -----------------------------------------------------
     def energy(self, Q: np.ndarray) -> float:
         """E(Q), in the cost's unit."""
-        return integral(self.cost, self.model, Q, self.dts, smooth=True)
+        return self.cost.path_integral(self.model, Q, self.dts, smooth=True)
 
     def violation(self, Q: np.ndarray) -> float:
         """Largest excursion past a limit (:meth:`LimitPenalty.violation`), or the deepest penetration at a
@@ -109,24 +109,11 @@ class PathProblem:
         """Gradient (N+1, n) and Hessian blocks of E + P: diagonal (N+1, n, n), B_k = d2/dq_{k+1}dq_k (N, n, n)
         and B2_k = d2/dq_{k+2}dq_k (N-1, n, n; the acceleration penalty's).
 
-        Sums of the cost's stage derivatives (:func:`pmke.costs.stage_derivatives`);
-        q_0 is fixed, so the first stage contributes to q_1 only.
+        The cost's own terms (:meth:`pmke.costs.Cost.path_terms`) and the penalties'; q_0 is fixed, so
+        its rows (and B_0) are never read.
         """
-        if isinstance(self.cost, TorqueCost):  # three samples per term: exact gradient, Gauss-Newton blocks
-            _, g, Hd, B, B2 = sample_terms(self.cost, self.model, Q, self.dts)
-            self._penalty_terms(Q, g, Hd, B, B2)
-            return g, Hd, B, B2
-        n = self.n
-        g = np.zeros((self.N + 1, n))
-        Hd = np.zeros((self.N + 1, n, n))
-        B = np.zeros((self.N, n, n))
-        B2 = np.zeros((max(self.N - 1, 0), n, n))
-        d = stage_derivatives_rows(self.cost, self.model, Q, self.dts)
-        g[1:] += d.g1
-        Hd[1:] += d.h11
-        g[1:-1] += d.g0[1:]
-        Hd[1:-1] += d.h00[1:]
-        B[1:] = d.h10[1:]
+        t = self.cost.path_terms(self.model, Q, self.dts)  # costs of the torques: Gauss-Newton blocks
+        g, Hd, B, B2 = t.g, t.Hd, t.B, t.B2
         self._penalty_terms(Q, g, Hd, B, B2)
         return g, Hd, B, B2
 
