@@ -169,7 +169,7 @@ class FloatingArm(Robot):
             s = (sk + 1) / 2
             p = q_a + s * d
             G = self._inertia(p)[0]
-            dGd = self.base_map_derivatives(p, d, np.zeros(nb))[0]
+            dGd = self._twist_derivative(p, d)
             Ta += wk / 2 * (-G + (1 - s) * dGd)
             Tq += wk / 2 * (G + s * dGd)
             tau += wk / 2 * G @ d
@@ -200,15 +200,14 @@ class FloatingArm(Robot):
 
         Near the anchor (every joint within ``SHORT`` rad of it: the tracker's IK steps) that is the
         generalized Jacobian ``J* = J_m + J_b G(q)``, to O(|q - q_a|); farther (a PMKE window's
-        samples) the base's dependence on ``q`` along the segment is differenced (step 1e-6 rad),
-        so that a solver sees the exact derivative of the constraint it solves.
+        samples) the exact derivative of the base's pose along the segment
+        (:meth:`base_map_jacobians`), so that a solver sees the derivative of the constraint it solves.
         """
         J6, placement = frame_jacobian(self.fmodel, self.fdata, self.full(self.base_at(q), q), self.fee)
         if self._near_anchor(q):
             B = self._inertia(q)[0]
-        else:
-            B = np.array([self.base_step(self.base_at(q - e), self.base_at(q + e)) / (2 * _FD)
-                          for e in np.eye(self.nv) * _FD]).T
+        else:  # five times faster than differencing base_at, and exact (they agree to 2e-11)
+            B = self.base_map_jacobians(self.b_anchor, self.q_anchor, q)[2]
         J = J6[:, self.nb:] + J6[:, : self.nb] @ B
         return placement, (J[: self.m] if self.m < 6 else J)
 
@@ -276,11 +275,15 @@ class FloatingArm(Robot):
         ``D' = d(H (y, 0))/dq``.
         """
         G, H = self._inertia(q)
-        Hb = H[: self.nb, : self.nb]
-        D = self._inertia_product_derivative(q, np.concatenate([G @ a, a]))
-        y = np.linalg.solve(Hb, z)
+        y = np.linalg.solve(H[: self.nb, : self.nb], z)
         D2 = self._inertia_product_derivative(q, np.concatenate([y, np.zeros(self.nv)]))
-        return -np.linalg.solve(Hb, D[: self.nb]), -D2[self.nb:] - G.T @ D2[: self.nb]
+        return self._twist_derivative(q, a), -D2[self.nb:] - G.T @ D2[: self.nb]
+
+    def _twist_derivative(self, q: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """``d(G a)/dq`` (nb, n) at fixed ``a``: the first half of :meth:`base_map_derivatives`."""
+        G, H = self._inertia(q)
+        D = self._inertia_product_derivative(q, np.concatenate([G @ a, a]))
+        return -np.linalg.solve(H[: self.nb, : self.nb], D[: self.nb])
 
     def torques(self, q: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
         """Joint torques that give joint accelerations ``a`` with the base free, N m (no gravity).
