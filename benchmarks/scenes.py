@@ -6,7 +6,7 @@ docs/collisions.md shows its output. Then, on configs/arms/panda_line.yaml, it t
 with self-collision on and off, side by side in this process, and prints the ratios and the pairs
 checked (issue 23's targets: at most 1.5 times for PMKE, 2 times for GLOBAL).
 
-    python benchmarks/scenes.py [--global] [--speed-only]
+    python benchmarks/scenes.py [--global] [--speed-only] [--scene NAME]
 """
 
 from __future__ import annotations
@@ -34,11 +34,11 @@ def cell(r: pmke.Result) -> str:
     return f"{r.status} {r.kinetic_energy_integral:.4e} / {d:+.4f}"
 
 
-def scenes_table(with_global: bool) -> None:
+def scenes_table(with_global: bool, only: str | None = None) -> None:
     planners = ["lsv", "wpinv", "pmke"] + (["global"] if with_global else [])
     print("| run | mode | " + " | ".join(planners) + " |")
     print("|---|---|" + "---|" * len(planners))
-    for path in sorted(SCENES.glob("*.yaml")):
+    for path in sorted(SCENES.glob(f"{only or '*'}.yaml")):
         for mode in ("blind", "aware"):
             cfg = config(path, avoid=mode == "aware")
             cells = [cell(pmke.plan(cfg, p)) for p in planners]
@@ -66,6 +66,8 @@ def speed(rounds: int = 2) -> None:
 
 
 if __name__ == "__main__":
+    only = sys.argv[sys.argv.index("--scene") + 1] if "--scene" in sys.argv else None
     if "--speed-only" not in sys.argv:
-        scenes_table("--global" in sys.argv)
-    speed()
+        scenes_table("--global" in sys.argv, only)
+    if only is None:
+        speed()

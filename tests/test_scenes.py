@@ -90,10 +90,7 @@ def _run(name: str, planner: str, avoid: bool = True) -> pmke.Result:
     return pmke.plan(_scene(name, avoid), planner)
 
 
-BLIND_COLLIDES = {"sim4_disc": "lsv", "panda_box": "pmke", "panda_shelf": "pmke", "panda_free_satellite": "lsv"}
-# on the free-flying spacecraft only LSV is valid yet: WPINV misses the path by 0.1 mm there with or without
-# the check, and PMKE's window, which steers the hand along the spacecraft, gives up the path (docs/collisions.md)
-AWARE = {"panda_free_satellite": ("lsv",)}
+BLIND_COLLIDES = {"sim4_disc": "lsv", "panda_box": "pmke", "panda_shelf": "pmke", "panda_free_satellite": "pmke"}
 
 
 HEAVY_SCENES = ("panda_box", "panda_shelf", "panda_free_satellite")  # the slow set (CI runs it too)
@@ -104,7 +101,7 @@ HEAVY_SCENES = ("panda_box", "panda_shelf", "panda_free_satellite")  # the slow 
 def test_a_blind_motion_collides_where_the_aware_ones_keep_clear(name):
     blind = _run(name, BLIND_COLLIDES[name], False)
     assert blind.status == "collision" and blind.metrics["collision"]["depth"] < 0
-    for planner in AWARE.get(name, ("lsv", "wpinv", "pmke")):
+    for planner in ("lsv", "wpinv", "pmke"):
         r = _run(name, planner)
         assert r.ok, f"{planner}: {r.status_reason}"
         assert r.metrics["min_distance"] > 0
@@ -119,6 +116,27 @@ def test_global_finds_the_best_branch_the_post_leaves_open():
     aware = _scene("sim4_disc", True, small=True)
     best = pmke.plan(aware, "global")
     assert best.ok, best.status_reason
+    assert best.kinetic_energy_integral <= pmke.plan(aware, "pmke").kinetic_energy_integral * (1 + 1e-9)
+    assert best.kinetic_energy_integral > blind.kinetic_energy_integral
+
+
+@pytest.mark.slow  # about a minute: the slow set, which CI runs too
+def test_global_keeps_the_arm_off_its_spacecraft_at_or_below_pmke():
+    """panda_free_satellite (on 200 samples, the base free): the blind optimum cuts the spacecraft's edge; the
+    aware one is valid, clear of the base, at or below PMKE, and pays for its clearance."""
+    def scene(avoid: bool) -> pmke.Config:  # no random starts; a time limit far past what it takes (~60 s)
+        path = SCENES / "panda_free_satellite.yaml"
+        raw = small_raw(path)
+        raw["planner"]["global"]["time_limit"] = 3600
+        raw["robot"]["collision"] = {"avoid": avoid}
+        return pmke.config_from_dict(raw, base=SCENES, source=path)
+
+    blind = pmke.plan(scene(False), "global")
+    assert blind.status == "collision" and "floating_base" in blind.metrics["min_distance_pair"]
+    aware = scene(True)
+    best = pmke.plan(aware, "global")
+    assert best.ok, best.status_reason
+    assert best.metrics["min_distance"] > 0
     assert best.kinetic_energy_integral <= pmke.plan(aware, "pmke").kinetic_energy_integral * (1 + 1e-9)
     assert best.kinetic_energy_integral > blind.kinetic_energy_integral
 
