@@ -63,8 +63,8 @@ def test_distance_gradients_equal_central_differences(name):
     robot, cm = cfg.robot, cfg.robot.collision
     rng = np.random.default_rng(3)
     q = cfg.q_init + rng.uniform(-0.3, 0.3, robot.nv)
-    if hasattr(robot, "start"):
-        robot.start(q)
+    if robot.free_base is not None:
+        robot = robot.free_base.at_start(q)
     qpin = robot.geometry_configuration(q)
     cm.distances(qpin)
     A = cm.gradients(qpin, np.arange(len(cm)))
@@ -75,8 +75,6 @@ def test_distance_gradients_equal_central_differences(name):
                     - cm.distances(robot.geometry_configuration(q - eps * e))) / (2 * eps)
                    for e in np.eye(robot.nv)]).T
     np.testing.assert_allclose(A, fd, atol=1e-6)
-    if hasattr(robot, "start"):
-        robot.start(cfg.q_init)
 
 
 
@@ -90,8 +88,7 @@ def test_distance_gradients_far_from_a_free_bases_anchor_equal_central_differenc
     raw = yaml.safe_load(path.read_text())
     raw["scene"] = [{"name": "ball", "shape": "sphere", "radius": 0.05, "xyz": [0.3, 0.6, 0.3]}]
     cfg = pmke.config_from_dict(raw, base=path.parent, source=path)
-    robot, cm = cfg.robot, cfg.robot.collision
-    robot.start(cfg.q_init)
+    robot, cm = cfg.robot, cfg.robot.collision  # anchored where the plan starts
     q = cfg.q_init + np.random.default_rng(4).uniform(-0.3, 0.3, robot.nv)
     d, A = near_gradients(robot, q, 10.0)
     eps = 1e-6

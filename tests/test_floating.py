@@ -73,7 +73,7 @@ def _closed_form(theta: float, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def test_generalized_jacobian_is_the_closed_form_of_a_two_link_arm(tmp_path, yaw, q):
     robot = _two_link(tmp_path, yaw)
     q = np.array(q)
-    robot.start(q)
+    robot = robot.at_start(q)
     J_star, yaw_rate = _closed_form(yaw, q)
     np.testing.assert_allclose(robot.jacobian(q), J_star, rtol=1e-10, atol=1e-12)
     G = robot.base_velocity_map(q)
@@ -102,8 +102,7 @@ def test_base_yaw_along_a_motion_is_the_integral_of_the_closed_form(tmp_path):
 @pytest.mark.parametrize("name", ["space3dof", "panda"])
 def test_generalized_jacobian_is_the_derivative_of_the_integrated_end_effector(name):
     cfg = space_config("sim1_free" if name == "space3dof" else "panda_free")
-    robot, q = cfg.robot, cfg.q_init
-    robot.start(q)
+    robot, q = cfg.robot, cfg.q_init  # anchored at q
     eps = 1e-6
     fd = np.array([(robot.forward(q + eps * e) - robot.forward(q - eps * e)) / (2 * eps) for e in np.eye(robot.nv)]).T
     np.testing.assert_allclose(robot.jacobian(q), fd, atol=1e-8)
@@ -270,13 +269,13 @@ def test_window_jacobian_is_exact_far_from_a_turned_anchor():
     robot = cfg.robot
     motion = space_plan("sim4_free", "lsv").motion
     k = len(motion.q) // 2
-    robot.start(motion.q[k], motion.base[k])  # the base as the motion turned it (0.3 rad here)
+    robot = robot.at_start(motion.q[k], motion.base[k])  # the base as the motion turned it (0.3 rad here)
     assert abs(np.arctan2(motion.base[k, 3], motion.base[k, 2])) > 0.1
     q = motion.q[k] + np.array([0.3, -0.2, 0.25])
     eps = 1e-6
     fd = np.array([(robot.forward(q + eps * e) - robot.forward(q - eps * e)) / (2 * eps) for e in np.eye(3)]).T
     np.testing.assert_allclose(robot.jacobian(q), fd, atol=1e-8)
-    robot.start(cfg.q_init)
+    assert np.array_equal(cfg.robot.q_anchor, cfg.q_init)  # the config's model is where it was
 
 
 @pytest.mark.parametrize("name", CONFIGS)

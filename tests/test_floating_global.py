@@ -20,8 +20,7 @@ LOCAL = ("lsv", "wpinv", "pmke")
 
 @pytest.mark.parametrize("name", ["sim3_free", "panda_free"])
 def test_base_map_jacobians_are_the_derivatives_of_the_base_map(name):
-    robot, q0 = space_config(name).robot, space_config(name).q_init
-    robot.start(q0)
+    robot, q0 = space_config(name).robot, space_config(name).q_init  # anchored at q0
     rng = np.random.default_rng(1)
     qa = q0 + 0.1 * rng.normal(size=robot.nv)
     q = qa + 0.05 * rng.normal(size=robot.nv)
@@ -75,8 +74,7 @@ def test_global_optimum_on_a_free_base_is_not_lowered_by_feasible_perturbations(
     cheaper than GLOBAL's motion (a constrained local minimum)."""
     cfg, g = space_config("sim1_free", True), space_plan("sim1_free", "global", True)
     m = g.motion
-    robot = cfg.robot
-    robot.start(cfg.q_init)
+    robot = cfg.robot  # anchored where the plan starts
     P = FloatingPathProblem(robot, m.x_ref, np.diff(m.t), "kinetic_energy", robot.b_anchor)
     E0 = P.energy(m.q)
     assert E0 == pytest.approx(g.metrics["kinetic_energy_integral"], rel=1e-9)
@@ -137,7 +135,6 @@ def _coarse_lsv_problem(name: str, every: int = 10) -> tuple[FloatingPathProblem
     cfg = space_config(name)
     robot, lsv = cfg.robot, space_plan(name, "lsv")
     Q, x_ref = lsv.motion.q[::every], lsv.motion.x_ref[::every]
-    robot.start(cfg.q_init)
     P = FloatingPathProblem(robot, x_ref, np.full(len(Q) - 1, every * cfg.dt), "kinetic_energy", robot.b_anchor)
     return P, P.project(Q)[0]
 

@@ -21,7 +21,6 @@ Relative paths resolve against the config file's folder.
 from __future__ import annotations
 
 import dataclasses
-from contextlib import nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path, PurePath
 from typing import Any
@@ -37,7 +36,6 @@ from pmke.costs import get_cost
 from pmke.evaluate.reach import check_clear_path, check_model, check_reachable
 from pmke.exceptions import ConfigError, PmkeError, SettingsError, did_you_mean
 from pmke.model import registry
-from pmke.model.floating import FloatingArm
 from pmke.model.motors import motors_from_section
 from pmke.model.robot import TASK_ROWS, Robot, load_robot
 from pmke.paths.curves import TimedPath, build_geometry
@@ -192,8 +190,7 @@ def config_from_dict(raw: Any, base: Path | None = None, source: Path | None = N
     set_dynamics(robot, rsec, raw.get("motors"))
     q_init = _q_init(rsec, robot)
     if bsec is not None:
-        robot = free_base(bsec, robot, rsec["gravity"])
-        robot.start(q_init)
+        robot = free_base(bsec, robot, rsec["gravity"]).at_start(q_init)
     check_model(robot, q_init)
     collision_echo = attach_collision(robot, raw_collision, raw.get("scene"), base, q_init, _default_srdf(rsec))
     path = sampled_path(psec, robot, q_init) if psec["type"] == "samples" else _path(psec, robot, q_init)
@@ -201,12 +198,11 @@ def config_from_dict(raw: Any, base: Path | None = None, source: Path | None = N
     own = cfg.settings(name)  # the config's own planner must be runnable as written
     cost = getattr(own, "cost", None)
     if cost is not None and not get_cost(cost).available(robot):
-        kind = "a free" if isinstance(robot, FloatingArm) else "a fixed"
+        kind = "a free" if robot.free_base is not None else "a fixed"
         raise ConfigError(f"planner.{name}.cost: {cost} is not available on {robot.name} with {kind} base")
     # on a free base the check's IK steps take J* (cheap; the check is approximate there anyway: each
     # sample's base is reached along a straight joint segment from q_init)
-    with robot.approximate() if isinstance(robot, FloatingArm) else nullcontext():
-        check_reachable(robot, path, q_init, dt)
+    check_reachable(robot if robot.free_base is None else robot.free_base.approximate(), path, q_init, dt)
     check_clear_path(robot, path, q_init, dt)
     reason = PLANNERS[name].supports(robot)
     if reason:

@@ -63,7 +63,7 @@ class BaseRate(VelocityMetricCost):
     definite = False  # joint motions that do not turn the base cost nothing
 
     def available(self, model: ArmModel) -> bool:
-        return hasattr(model, "base_velocity_map")
+        return model.free_base is not None
 
     def _select(self, model: ArmModel) -> np.ndarray:
         """S, the angular rows of the base's twist: the yaw of a planar base, the last three of a free-flyer."""

@@ -19,6 +19,8 @@
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 import pinocchio as pin
 
@@ -27,16 +29,17 @@ from pmke.model.floating import FloatingArm, angular_rate, attitude, mounted
 from pmke.model.interface import ArmModel
 from pmke.planners.motion import Motion
 
+_MOUNTS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # robot -> its mounted model and data
+
 
 def _mount(robot: ArmModel) -> tuple[pin.Model, pin.Data]:
-    """The arm on a free-flyer root (the mount), with the robot's current gravity; kept on the robot."""
-    kept = getattr(robot, "_pmke_mount", None)
+    """The arm on a free-flyer root (the mount), with the robot's current gravity; built once per robot."""
+    kept = _MOUNTS.get(robot)
     g = np.asarray(robot.gravity, float)
     if kept is None or not np.array_equal(kept[0].gravity.linear, g):
         model = mounted(robot.model, pin.JointModelFreeFlyer(), "mount")[1]
         model.gravity = pin.Motion(g, np.zeros(3))
-        kept = (model, model.createData())
-        robot._pmke_mount = kept
+        kept = _MOUNTS[robot] = (model, model.createData())
     return kept
 
 
@@ -81,6 +84,6 @@ def base_summary(robot: FloatingArm, motion: Motion) -> dict[str, float]:
 
 def base_metrics(robot: ArmModel, motion: Motion) -> dict[str, dict[str, float]]:
     """``{"base": ...}`` for a free base, ``{"reactions": ...}`` for a fixed one."""
-    if isinstance(robot, FloatingArm):
+    if robot.free_base is not None:
         return {"base": base_summary(robot, motion)}
     return {"reactions": reaction_summary(robot, motion)}

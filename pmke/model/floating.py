@@ -12,15 +12,20 @@ with ``H* = H_m - H_bm^T H_b^-1 H_bm``. In the base's own frame none of these
 depend on where the base is, only on the joints.
 
 The base's pose depends on the joints' whole history (the angular-momentum
-constraint is not integrable), so :class:`FloatingArm` keeps an *anchor*: a
+constraint is not integrable), so a :class:`FloatingArm` is *anchored*: a
 joint configuration with its base pose. The base at any ``q`` is reached from the
-anchor along the straight joint segment: the twist ``int_0^1 G(q_a + s d) d ds``,
-``d = q - q_a``, by 3-point Gauss-Legendre, applied with ``pin.integrate``; the
-base is then shifted so that the system's centre of mass stays where it started
-(zero linear momentum, exactly). The tracking loop moves the anchor after every
-IK step (:meth:`FloatingArm.advance`), so a motion's base is integrated along
-the motion itself; a PMKE window's samples see the base reached along the
-straight segment from the current configuration to each sample.
+anchor along the straight joint segment (:meth:`FloatingArm.base_from`, a pure
+function): the twist ``int_0^1 G(q_a + s d) d ds``, ``d = q - q_a``, by 3-point
+Gauss-Legendre, applied with ``pin.integrate``; the base is then shifted so that
+the system's centre of mass stays where it started (zero linear momentum, exactly).
+
+A model never moves its own anchor. The tracking loop owns it: it starts from
+:meth:`FloatingArm.at_start` and takes, after every IK step, the model
+:meth:`FloatingArm.advanced` to the new joints (a new object; the old one is
+unchanged), so a motion's base is integrated along the motion itself; a PMKE
+window's samples see the base reached along the straight segment from the current
+configuration to each sample. The whole-path problems carry the base poses in their
+own state and call :meth:`FloatingArm.base_from` with them.
 
 Units: m, rad, kg, kg m^2; base poses as Pinocchio configurations (planar:
 x, y, cos, sin; free-flyer: x, y, z and a quaternion x, y, z, w).
@@ -28,8 +33,7 @@ x, y, cos, sin; free-flyer: x, y, z and a quaternion x, y, z, w).
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from contextlib import contextmanager
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -93,20 +97,40 @@ class FloatingArm(Robot):
         self._lower_indices = np.tril_indices(self.fmodel.nv, -1)
         self._exact_far = True
         self._gcache: tuple[bytes, np.ndarray, np.ndarray] | None = None
-        self.start(np.zeros(self.nv))
+        self._anchor_at(np.zeros(self.nv), self.base_spec.configuration(), None)
 
     # ---- the base -----------------------------------------------------
-    def start(self, q0: np.ndarray, pose: np.ndarray | None = None) -> None:
-        """Anchor the base at its initial pose (or ``pose``) for the joints ``q0``: every plan starts here."""
-        self.q_anchor = np.array(q0, float)
-        self.b_anchor = self.base_spec.configuration() if pose is None else np.array(pose, float)
-        self.com0 = pin.centerOfMass(self.fmodel, self.fdata, self.full(self.b_anchor, self.q_anchor))
+    @property
+    def free_base(self) -> FloatingArm:
+        """The free-base capability (this model; None on a fixed base): anchors, ``base_from``, momentum."""
+        return self
 
-    def advance(self, q: np.ndarray) -> np.ndarray:
-        """Move the anchor to ``q`` (the base integrated along the segment); returns the base pose there."""
-        b = self.base_at(q)
-        self.q_anchor, self.b_anchor = np.array(q, float), b
-        return b
+    def at_start(self, q0: np.ndarray, pose: np.ndarray | None = None) -> FloatingArm:
+        """This arm anchored where a plan starts: joints ``q0``, the base at its initial pose (or ``pose``), the
+        system's centre of mass held there from now on. A new model; this one is unchanged."""
+        b = self.base_spec.configuration() if pose is None else np.array(pose, float)
+        return copy.copy(self)._anchor_at(q0, b, None)
+
+    def moved(self, q_a: np.ndarray, b_a: np.ndarray) -> FloatingArm:
+        """This arm anchored at joints ``q_a`` with the base at ``b_a``, the same plan (its centre of mass kept)."""
+        return copy.copy(self)._anchor_at(q_a, b_a, self.com0)
+
+    def advanced(self, q: np.ndarray) -> FloatingArm:
+        """The anchor moved to ``q``, the base integrated along the segment: the tracking loop's next model."""
+        return self.moved(q, self.base_at(q))
+
+    def approximate(self) -> FloatingArm:
+        """This model with ``kinematics`` giving ``J*`` everywhere, not the segment's exact derivative (cheap: a
+        reach check's or a forward pass's Gauss-Newton converges on it all the same)."""
+        out = copy.copy(self)
+        out._exact_far = False
+        return out
+
+    def _anchor_at(self, q_a: np.ndarray, b_a: np.ndarray, com0: np.ndarray | None) -> FloatingArm:
+        self.q_anchor, self.b_anchor = np.array(q_a, float), np.array(b_a, float)
+        self.com0 = pin.centerOfMass(self.fmodel, self.fdata, self.full(self.b_anchor, self.q_anchor)) \
+            if com0 is None else com0
+        return self
 
     def full(self, b: np.ndarray, q: np.ndarray) -> np.ndarray:
         """The floating model's configuration: base pose, then the joints."""
@@ -331,16 +355,6 @@ class FloatingArm(Robot):
         h = pin.computeCentroidalMomentum(self.fmodel, self.fdata, self.full(b, q), np.concatenate([twist, qd]))
         return np.concatenate([h.linear, h.angular])
 
-    @contextmanager
-    def approximate(self) -> Iterator[None]:
-        """Within: ``kinematics`` gives ``J*`` everywhere, not the segment's exact derivative (cheap: a reach
-        check's Gauss-Newton converges on it all the same)."""
-        self._exact_far, before = False, self._exact_far
-        try:
-            yield
-        finally:
-            self._exact_far = before
-
     def describe(self) -> dict:
         out = super().describe()
         s = self.base_spec
@@ -406,7 +420,3 @@ def angular_rate(twists: np.ndarray) -> np.ndarray:
     """The base's angular rate, rad/s, from its twists (K, 3 planar or K, 6 free-flyer, own frame)."""
     return np.abs(twists[:, 2]) if twists.shape[1] == 3 else np.linalg.norm(twists[:, 3:], axis=1)
 
-
-def is_floating(model: object) -> bool:
-    """Whether a model's base floats (it then has ``advance`` and ``base_at``)."""
-    return isinstance(model, FloatingArm)

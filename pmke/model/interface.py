@@ -37,6 +37,8 @@ class ArmModel(Protocol):
     task: str  # "xy", "xyz" or "pose"
     nv: int  # degrees of freedom planned
     m: int  # task rows
+    # the one optional capability: a free-floating base (pmke.model.floating.FloatingArm), None on a fixed one
+    free_base: object | None
 
     @property
     def lower(self) -> np.ndarray: ...

@@ -58,7 +58,7 @@ class JointInfo:
 
 
 class Robot:
-    """An arm with an end-effector frame and a task space.
+    """An arm with an end-effector frame and a task space (its base fixed: ``free_base`` is None).
 
     Args:
         model: Pinocchio model (only 1-DOF joints: revolute, continuous, prismatic).
@@ -68,6 +68,8 @@ class Robot:
         urdf: where the model came from, and ``package_dirs`` to resolve its meshes.
         locked_joints: the URDF's joints held fixed and left out of ``model``.
     """
+
+    free_base = None  # the free-base capability (pmke.model.floating.FloatingArm's); a fixed base has none
 
     def __init__(
         self,

@@ -19,7 +19,6 @@ import numpy as np
 
 from pmke.costs import VelocityMetricCost
 from pmke.exceptions import PlannerError
-from pmke.model.floating import is_floating
 from pmke.model.interface import ArmModel, redundancy
 from pmke.paths.curves import TimedPath
 from pmke.planners import clock
@@ -88,13 +87,14 @@ def run_tracking(
     q_init: np.ndarray,
     dt: float,
     tracker: Tracker,
-    secondary: Callable[[int, np.ndarray, np.ndarray], np.ndarray | None] | None = None,
+    secondary: Callable[[int, np.ndarray, np.ndarray, ArmModel], np.ndarray | None] | None = None,
     deadline: float | None = None,
 ) -> Motion:
     """Integrate eq. (2) over the whole path.
 
-    ``secondary(i, q_i, qd_history)`` returns ``dq0`` for step i (or None);
-    ``qd_history`` holds the velocities of the steps done so far. Past ``deadline``
+    ``secondary(i, q_i, qd_history, model_i)`` returns ``dq0`` for step i (or None);
+    ``qd_history`` holds the velocities of the steps done so far, ``model_i`` is the model at step i (on a
+    free base anchored at ``q_i``: the loop owns the anchor, and advances it after every step). Past ``deadline``
     (a :func:`pmke.planners.clock.now` value) it raises :class:`DeadlineReached`.
     """
     n_steps = path.steps(dt)
@@ -105,29 +105,28 @@ def run_tracking(
     sigma = np.empty(n_steps + 1)
     x = np.empty_like(x_ref)
     q[0] = q_init
-    floating = is_floating(model)
-    if floating:  # a free base: integrated along the motion, step by step
-        model.start(q_init)
+    floating = model.free_base is not None
+    if floating:  # a free base: integrated along the motion, step by step, from where the plan starts
+        model = model.free_base.at_start(q_init)
+        tracker = tracker.on(model)
         base = np.empty((n_steps + 1, model.nqb))
         base[0] = model.base_at(q_init)
     singular_time = None
-    try:
-        for i in range(n_steps):
-            if deadline is not None and i % _CHECK_EVERY == 0 and clock.now() > deadline:
-                raise DeadlineReached(f"stopped by the deadline at t = {t[i]:g} s of {t[-1]:g} s")
-            dq0 = secondary(i, q[i], qd[:i]) if secondary else None
-            # from rest, to rest: the previous step (none before the first) and the steps left
-            r = tracker.step(q[i], x_ref[i + 1], dq0, qd[i - 1] * dt if i else np.zeros(model.nv), n_steps - i)
-            q[i + 1], x[i], sigma[i] = r.q, r.x, r.sigma_min
-            qd[i] = model.difference(q[i], r.q) / dt
-            if floating:
-                base[i + 1] = model.advance(r.q)
-            if r.damped and singular_time is None:
-                singular_time = float(t[i])
-        placement, J_end = model.kinematics(q[-1])
-    finally:
-        if floating:  # back at the start, even when stopped: kinematics after a plan see the base where it began
-            model.start(q_init)
+    for i in range(n_steps):
+        if deadline is not None and i % _CHECK_EVERY == 0 and clock.now() > deadline:
+            raise DeadlineReached(f"stopped by the deadline at t = {t[i]:g} s of {t[-1]:g} s")
+        dq0 = secondary(i, q[i], qd[:i], model) if secondary else None
+        # from rest, to rest: the previous step (none before the first) and the steps left
+        r = tracker.step(q[i], x_ref[i + 1], dq0, qd[i - 1] * dt if i else np.zeros(model.nv), n_steps - i)
+        q[i + 1], x[i], sigma[i] = r.q, r.x, r.sigma_min
+        qd[i] = model.difference(q[i], r.q) / dt
+        if floating:  # the next step's model: the anchor moved to q_{i+1}, the base integrated there
+            model = model.advanced(r.q)
+            tracker = tracker.on(model)
+            base[i + 1] = model.b_anchor
+        if r.damped and singular_time is None:
+            singular_time = float(t[i])
+    placement, J_end = model.kinematics(q[-1])
     sigma[-1] = np.linalg.svd(J_end, compute_uv=False)[-1]
     x[-1] = model.task_vector(placement)
     motion = Motion(t, q, qd, x, x_ref, sigma, singular_time is not None, singular_time)

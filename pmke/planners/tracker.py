@@ -56,6 +56,7 @@ clamped at its bound enters the free joints' problem through ``W``'s coupling.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -98,6 +99,13 @@ class Tracker:
         self.max_step = robot.velocity_limit * dt if dt else np.full(robot.nv, np.inf)
         self.max_change = robot.acceleration_limit * dt**2 if dt else np.full(robot.nv, np.inf)
         self.dt, self.collision = dt, avoided(robot) if dt else None
+
+    def on(self, robot: ArmModel) -> Tracker:
+        """This step on ``robot``, the same arm with its free base anchored elsewhere (the tracking loop's
+        model of the next step); a new tracker, this one unchanged."""
+        out = copy.copy(self)
+        out.robot = robot
+        return out
 
     def pinv(self, J: np.ndarray, damped: bool | None = None) -> tuple[np.ndarray, np.ndarray, float, bool]:
         """(J^+, row-space basis V (n x m), smallest singular value, damped?).

@@ -17,7 +17,6 @@ from pmke.costs import get_cost
 from pmke.exceptions import ConfigError, PmkeError, expect_path
 from pmke.io.result import Result, write_folder
 from pmke.io.staging import staged
-from pmke.model.floating import is_floating
 from pmke.planners import Progress, planner_class
 
 Artifacts = Callable[[Path, dict, dict[str, dict[str, Result]]], list[str] | None]  # returns the problems
@@ -70,7 +69,7 @@ def run_compare(
         if not get_cost(cost).available(cfg.robot):  # refused before any planning: e.g. base_rate on a fixed base
             where = f"{cfg.source}: " if cfg.source else ""
             raise ConfigError(f"{where}--cost {cost}: not available on {cfg.robot.name} with this base "
-                              f"({'a free' if is_floating(cfg.robot) else 'a fixed'} one)")
+                              f"({'a free' if cfg.robot.free_base is not None else 'a fixed'} one)")
     names = _unique_names(loaded)
     rows, results = [], {}
     total, done = len(loaded) * len(planners), 0

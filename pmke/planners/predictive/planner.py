@@ -84,7 +84,7 @@ class _Predictor:
     """The running state of one PMKE plan: current spline, counters, timings."""
 
     def __init__(self, cfg: PMKESettings, robot: ArmModel, path: TimedPath) -> None:
-        self.cfg, self.robot, self.path = cfg, robot, path
+        self.cfg, self.path = cfg, path
         self.every = int(round(cfg.update_interval / cfg.dt))
         self.window = cfg.horizon * cfg.prediction_step
         # the paper stops updating once the time left is the window; receding_end goes on while a
@@ -96,16 +96,17 @@ class _Predictor:
         self.failed = self.clearance_dropped = 0
         self.messages: list[str] = []
 
-    def secondary(self, i: int, q: np.ndarray, qd_hist: np.ndarray) -> np.ndarray | None:
+    def secondary(self, i: int, q: np.ndarray, qd_hist: np.ndarray, robot: ArmModel) -> np.ndarray | None:
+        """The null-space vector of step i (``robot``: the model at this step, a free base anchored at ``q``)."""
         dt = self.cfg.dt
         t = i * dt
         if i % self.every == 0 and (t <= self.last_start + 1e-9 or self.spline is None):
-            self._update(t, q, qd_hist)
+            self._update(t, q, qd_hist, robot)
         if self.spline is None:
             return None
         if i - self.pred_from >= len(self.pred):
             self._evaluate(i)
-        return self.robot.difference(q, self.pred[i - self.pred_from])
+        return robot.difference(q, self.pred[i - self.pred_from])
 
     def _evaluate(self, i: int) -> None:
         """The spline at t_{i+1} .. t_{i+every}, at once (one call, not one per step)."""
@@ -113,15 +114,15 @@ class _Predictor:
         times = np.minimum((i + 1 + np.arange(self.every)) * dt, self.spline.x[-1])
         self.pred, self.pred_from = self.spline(times), i
 
-    def _update(self, t0: float, q: np.ndarray, qd_hist: np.ndarray) -> None:
-        cfg, robot = self.cfg, self.robot
+    def _update(self, t0: float, q: np.ndarray, qd_hist: np.ndarray, robot: ArmModel) -> None:
+        cfg = self.cfg
         start = time.perf_counter()
         v0 = qd_hist[-1] if len(qd_hist) else np.zeros(robot.nv)
         a0 = (qd_hist[-1] - qd_hist[-2]) / cfg.dt if len(qd_hist) > 1 else np.zeros(robot.nv)
         times = self._window_times(t0)
         targets = self.path.sample(times[1:])[0]
         problem = WindowProblem(robot, q, targets, np.diff(times), cfg.cost, v0, a0, cfg.torque_window)
-        z0 = self._warm_start(q, times[1:], targets)
+        z0 = self._warm_start(robot, q, times[1:], targets)
         res = self._solve(problem, z0)
         if not res.success and problem.clearance is not None:
             # the clearance term is the window's preference; where it leaves the window unsolvable, the window
@@ -170,7 +171,7 @@ class _Predictor:
         return minimize(problem.objective, np.clip(z0, lo, hi), jac=True, method="SLSQP", bounds=Bounds(lo, hi),
                         constraints=cons, options=options)
 
-    def _warm_start(self, q: np.ndarray, times: np.ndarray, targets: np.ndarray) -> np.ndarray:
+    def _warm_start(self, robot: ArmModel, q: np.ndarray, times: np.ndarray, targets: np.ndarray) -> np.ndarray:
         """Previous prediction at the new sample times; past its end (and at the first window),
         each sample is the one before projected onto the path, so a start never jumps branch.
 
@@ -183,7 +184,7 @@ class _Predictor:
             if t <= end + 1e-9:
                 prev = self.spline(t)
             else:
-                prev = project(self.robot, prev, x, iters=10, tol=1e-10)[0]
+                prev = project(robot, prev, x, iters=10, tol=1e-10)[0]
             guesses.append(prev)
         return np.concatenate(guesses)
 

@@ -81,22 +81,17 @@ class FloatingPathProblem(PathProblem):
     def project(self, Q: np.ndarray, iters: int = 15) -> tuple[np.ndarray, bool]:
         """The forward pass: sample k onto x_ref_k with the base integrated from sample k-1 (a failed sample
         retries from the previous one). Returns the motion and whether every sample reached its point."""
-        model, out = self.model, np.array(Q, float)
-        base = [self.b0]
-        kept = model.q_anchor, model.b_anchor
-        try:
-            with model.approximate():  # J* converges all the same; the exact one is costlier
-                for k in range(1, len(out)):
-                    model.q_anchor, model.b_anchor = out[k - 1], base[-1]
-                    q, ok = project(model, out[k], self.x_ref[k], iters)
-                    if not ok:
-                        q, ok = project(model, out[k - 1], self.x_ref[k], 2 * iters)
-                    if not ok:
-                        return out, False
-                    out[k] = q
-                    base.append(model.base_at(q))
-        finally:
-            model.q_anchor, model.b_anchor = kept
+        out, base = np.array(Q, float), [self.b0]
+        approximate = self.model.approximate()  # J* converges all the same; the exact one is costlier
+        for k in range(1, len(out)):
+            model = approximate.moved(out[k - 1], base[-1])  # sample k's base from sample k-1's
+            q, ok = project(model, out[k], self.x_ref[k], iters)
+            if not ok:
+                q, ok = project(model, out[k - 1], self.x_ref[k], 2 * iters)
+            if not ok:
+                return out, False
+            out[k] = q
+            base.append(model.base_at(q))
         self._cache = (out.tobytes(), np.array(base))
         return out, True
 

@@ -33,7 +33,6 @@ from scipy.interpolate import CubicSpline, PchipInterpolator
 
 from pmke.costs import get_cost
 from pmke.exceptions import PlannerError
-from pmke.model.floating import is_floating
 from pmke.model.interface import ArmModel, redundancy
 from pmke.paths.curves import TimedPath
 from pmke.planners import clock
@@ -100,9 +99,10 @@ class _Run:
 
     def problem(self, x_ref: np.ndarray, dts: np.ndarray) -> PathProblem:
         """The whole-path problem on a grid; on a free base its state holds the base pose."""
-        if is_floating(self.robot):
-            self.robot.start(self.q_init)  # a start stopped by the deadline leaves the anchor where it stopped
-            return FloatingPathProblem(self.robot, x_ref, dts, self.cost, self.robot.b_anchor)
+        free = self.robot.free_base
+        if free is not None:  # the problem carries the base poses, from where the plan starts
+            start = free.at_start(self.q_init)
+            return FloatingPathProblem(start, x_ref, dts, self.cost, start.b_anchor)
         return PathProblem(self.robot, x_ref, dts, self.cost)
 
     def say(self, msg: str, force: bool = False) -> None:
@@ -127,7 +127,7 @@ class _Run:
         """Null-space drift toward ``target`` with time constant T/3: a differently shaped start."""
         rate = 3.0 * self.cfg.dt / self.path.duration
 
-        def secondary(i: int, q: np.ndarray, _hist: np.ndarray) -> np.ndarray:
+        def secondary(i: int, q: np.ndarray, _hist: np.ndarray, _model: ArmModel) -> np.ndarray:
             return rate * self.robot.difference(q, target)
 
         return secondary
@@ -151,7 +151,7 @@ class _Run:
                                                corrections=cfg.corrections, cost=cfg.cost))
             wpinv.deadline = self.until
             out.append(("wpinv", lambda: wpinv.plan(robot, self.path, self.q_init).q))
-        if redundancy(robot) == 1 and metric and not is_floating(robot):
+        if redundancy(robot) == 1 and metric and robot.free_base is None:
             # on a free base the self-motion manifold of a sample moves with the base: no sweep
             out.append(("dp", self._dp))
         out.append(("lsv", lambda: self._tracked(deadline=self.until)))
@@ -348,6 +348,6 @@ class _Run:
         low = np.flatnonzero(sigma < self.cfg.singular_threshold)
         when = float(self.t[low[0]]) if low.size else None
         motion = Motion(self.t, Q, qd, x, self.x_ref, sigma, when is not None, when, info)
-        if floating:  # the anchor is at the start already: every start and every polish puts it back
+        if floating:
             motion.base, motion.base_velocity = base, twist
         return motion
