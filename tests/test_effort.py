@@ -11,7 +11,7 @@ import yaml
 
 import pmke
 
-from helpers import PAPER, URDF
+from helpers import PAPER, URDF, small_raw
 
 
 def _sim2(**robot) -> dict:
@@ -66,3 +66,33 @@ def test_an_arm_without_effort_limits_reports_no_ratio(tmp_path):
     raw["robot"]["urdf"] = str(tmp_path / "arm.urdf")
     result = pmke.plan(pmke.config_from_dict(raw), "lsv")
     assert result.ok and result.metrics["peak_torque_ratio"] is None
+
+
+def _small_sim1(max_effort: float | None) -> pmke.Config:
+    """Sim 1 on GLOBAL's small problem (200 samples), the paper's arm limited to ``max_effort`` N m."""
+    raw = small_raw(PAPER / "sim1.yaml")
+    if max_effort is not None:
+        raw["robot"]["max_effort"] = max_effort
+    return pmke.config_from_dict(raw, base=PAPER, source=PAPER / "sim1.yaml")
+
+
+def test_global_keeps_to_the_effort_limits_its_optimum_would_break():
+    """At 2 mN m a joint: GLOBAL's unlimited optimum needs 3.2 (the rest-to-rest ends), PMKE's motion 1.0. With
+    the limit in its problem GLOBAL's motion keeps to it (by RNEA from q alone), still at or below PMKE."""
+    free = pmke.plan(_small_sim1(None), "global")
+    assert free.ok and abs(free.metrics["peak_torque"]) > 2e-3
+    cfg = _small_sim1(2e-3)
+    limited, pmke_run = pmke.plan(cfg, "global"), pmke.plan(cfg, "pmke")
+    assert limited.ok, limited.status_reason
+    assert limited.metrics["peak_torque_ratio"] <= 1.0
+    tau = _rnea_peaks(pin.buildModelFromUrdf(str(URDF)), limited.motion.t, limited.motion.q)
+    assert tau[2:-2].max() <= 2e-3 * 1.02
+    assert free.kinetic_energy_integral <= limited.kinetic_energy_integral <= pmke_run.kinetic_energy_integral
+
+
+@pytest.mark.parametrize("planner", ["lsv", "wpinv", "pmke", pytest.param("global", marks=pytest.mark.slow)])
+def test_sim1_at_a_fifth_of_a_milli_newton_metre_is_limits_violated_for_every_planner(planner):
+    """0.2 mN m a joint: no motion along sim 1 keeps to it (every planner's peak is above 0.8 mN m)."""
+    result = pmke.plan(_small_sim1(2e-4), planner)
+    assert result.status == "limits_violated" and "joint1" in result.status_reason
+    assert result.metrics["peak_torque_ratio"] > 1.0

@@ -25,6 +25,7 @@ from collections.abc import Callable
 
 import numpy as np
 
+from pmke.costs.dynamic import TorqueCost, TorqueRateDerivatives, sample_integral, sample_motion, sample_terms
 from pmke.model.collision import near_gradients
 
 MARGIN = 1e-3
@@ -163,3 +164,80 @@ class ClearancePenalty:
                 A = np.concatenate([A[:, nb:], A[:, :nb]], axis=1)
                 g[i] -= self.weight * (self.reach - d[near]) @ A
                 Hd[i] += self.weight * A.T @ A
+
+
+EFFORT_MARGIN = 1e-2  # the effort penalty starts this fraction inside each joint's limit
+
+
+class _EffortExcess(TorqueCost):
+    """``l = sum_j e_j^2``, ``e_j = sign(tau_j) max(|tau_j| / effort_j - (1 - EFFORT_MARGIN), 0)``: how far each
+    torque goes past its margin, as a fraction of its joint's limit. A rate of the torques, so the sample
+    terms of :mod:`pmke.costs.dynamic` give its integral's exact gradient and Gauss-Newton blocks."""
+
+    name, unit, rate_unit = "effort_excess", "s", "1"
+
+    def __init__(self, limit: np.ndarray) -> None:
+        self.limit = np.where(np.isfinite(limit), limit, np.inf)
+
+    def excess(self, tau: np.ndarray) -> np.ndarray:
+        x = tau / self.limit  # 0 on a joint without a limit
+        return np.sign(x) * np.maximum(np.abs(x) - (1 - EFFORT_MARGIN), 0.0)
+
+    def torque_weight(self, model) -> np.ndarray:  # noqa: ANN001
+        return np.where(np.isfinite(self.limit), 2.0 / self.limit**2, 0.0)
+
+    def torque_rate(self, model, tau: np.ndarray, v: np.ndarray, exact: bool = True) -> np.ndarray:  # noqa: ANN001
+        return np.sum(self.excess(tau) ** 2, axis=1)
+
+    def torque_derivatives(self, model, tau: np.ndarray, v: np.ndarray) -> TorqueRateDerivatives:  # noqa: ANN001
+        K, n = tau.shape
+        e = self.excess(tau)
+        tt = np.zeros((K, n, n))
+        idx = np.arange(n)
+        tt[:, idx, idx] = 2.0 * (e != 0) / self.limit**2
+        zero = np.zeros((K, n, n))
+        return TorqueRateDerivatives(np.sum(e**2, axis=1), 2.0 * e / self.limit, np.zeros((K, n)), tt, zero, zero)
+
+
+class EffortPenalty:
+    """The joints' effort limits of the whole-path problem, as the other limits: an exterior penalty
+    ``w/2 sum_i hb_i sum_j e_ij^2`` on the torques of the motion's own accelerations
+    (:func:`pmke.costs.dynamic.sample_motion`, the torques the verdict checks; on a free base the base
+    unforced), ``e_ij`` the excess of :class:`_EffortExcess` at sample i, ``hb_i`` its step (s).
+
+    ``weight`` w in cost unit per s. None of it is computed past one RNEA pass while every torque is
+    inside its margin, which is where a motion on an arm with spare torque stays.
+    """
+
+    def __init__(self, model, dts: np.ndarray) -> None:  # noqa: ANN001
+        self.model, self.dts = model, np.asarray(dts, float)
+        self.rate = _EffortExcess(model.effort_limit)
+        self.weight = 0.0
+
+    def _torques(self, Q: np.ndarray) -> np.ndarray:
+        V, A, _ = sample_motion(self.model, Q, self.dts)
+        return np.array([self.model.torques(q, v, a) for q, v, a in zip(Q, V, A, strict=True)])
+
+    def value(self, Q: np.ndarray) -> float:
+        """P(Q), cost unit: zero while every torque is inside its margin."""
+        tau = self._torques(Q)
+        if not np.any(self.rate.excess(tau)):
+            return 0.0
+        return 0.5 * self.weight * sample_integral(self.rate, self.model, Q, self.dts)
+
+    def violation(self, Q: np.ndarray) -> float:
+        """The largest ``|tau_ij| / effort_j - 1`` over the samples (0 inside every limit)."""
+        with np.errstate(invalid="ignore"):
+            ratio = np.abs(self._torques(Q)) / self.rate.limit
+        return float(max(0.0, np.nanmax(ratio) - 1.0))
+
+    def add_terms(self, Q: np.ndarray, g: np.ndarray, Hd: np.ndarray, B: np.ndarray, B2: np.ndarray) -> None:
+        """Add the penalty's gradient and Gauss-Newton blocks (diagonal, B_k, B2_k as LimitPenalty's) in place."""
+        if not np.any(self.rate.excess(self._torques(Q))):
+            return
+        _, gp, Hp, Bp, B2p = sample_terms(self.rate, self.model, Q, self.dts)
+        w = 0.5 * self.weight
+        g += w * gp
+        Hd += w * Hp
+        B += w * Bp
+        B2 += w * B2p

@@ -66,6 +66,8 @@ class FloatingPathProblem(PathProblem):
 
     def _penalty_terms(self, Q: np.ndarray, g: np.ndarray, Hd: np.ndarray, B: np.ndarray, B2: np.ndarray) -> None:
         self.limits.add_terms(Q, g, Hd, B, B2)  # the clearance's terms involve the base: _kkt adds them
+        if self.effort is not None:
+            self.effort.add_terms(Q, g, Hd, B, B2)
 
     # ---- the base along a motion ---------------------------------------
     def bases(self, Q: np.ndarray) -> np.ndarray:

@@ -38,7 +38,7 @@ from pmke.costs import Cost, get_cost
 from pmke.model.collision import avoided
 from pmke.model.interface import ArmModel, project, project_rows
 from pmke.planners import clock
-from pmke.planners.penalty import ClearancePenalty, LimitPenalty
+from pmke.planners.penalty import ClearancePenalty, EffortPenalty, LimitPenalty
 
 _FD = 1e-6  # finite-difference step for second derivatives, rad
 _PENALTY = 100.0  # limit penalty weight in units of the stiffness (cost curvature)/dt of one step
@@ -71,6 +71,7 @@ class PathProblem:
         self.x_ref, self.dts = np.asarray(x_ref, float), np.asarray(dts, float)
         self.N, self.n, self.r = len(self.dts), model.nv, model.nv - model.m
         self.limits = LimitPenalty(model, self.dts)  # its weight is set by polish()
+        self.effort = EffortPenalty(model, self.dts) if np.isfinite(model.effort_limit).any() else None
         cm = avoided(model)
         self.clearance = self._clearance(cm) if cm is not None else None
 
@@ -83,16 +84,19 @@ class PathProblem:
         """E(Q), in the cost's unit."""
         return self.cost.path_integral(self.model, Q, self.dts, smooth=True)
 
+    def _penalties(self) -> list:
+        return [p for p in (self.limits, self.effort, self.clearance) if p is not None]
+
     def violation(self, Q: np.ndarray) -> float:
-        """Largest excursion past a limit (:meth:`LimitPenalty.violation`), or the deepest penetration at a
-        sample (m, :meth:`ClearancePenalty.violation`); 0 inside and clear."""
-        v = self.limits.violation(Q)
-        return max(v, self.clearance.violation(Q)) if self.clearance is not None else v
+        """Largest excursion past a limit (:meth:`LimitPenalty.violation`, the efforts' relative
+        :meth:`EffortPenalty.violation`), or the deepest penetration at a sample (m,
+        :meth:`ClearancePenalty.violation`); 0 inside and clear."""
+        return max(p.violation(Q) for p in self._penalties())
 
     def penalty(self, Q: np.ndarray) -> float:
-        """The limit penalty P(Q), cost unit (:class:`~pmke.planners.penalty.LimitPenalty`), and the clearance's."""
-        p = self.limits.value(Q)
-        return p + self.clearance.value(Q) if self.clearance is not None else p
+        """The limit penalty P(Q), cost unit (:class:`~pmke.planners.penalty.LimitPenalty`), the efforts' and the
+        clearance's."""
+        return sum(p.value(Q) for p in self._penalties())
 
     def project(self, Q: np.ndarray, iters: int = 15) -> tuple[np.ndarray, bool]:
         """Every row 1..N onto its constraint; a failed row retries from the previous row."""
@@ -119,6 +123,8 @@ class PathProblem:
 
     def _penalty_terms(self, Q: np.ndarray, g: np.ndarray, Hd: np.ndarray, B: np.ndarray, B2: np.ndarray) -> None:
         self.limits.add_terms(Q, g, Hd, B, B2)
+        if self.effort is not None:
+            self.effort.add_terms(Q, g, Hd, B, B2)
         if self.clearance is not None:
             self.clearance.add_terms(Q, g, Hd)
 
@@ -157,6 +163,8 @@ class PathProblem:
         self.limits.weight = _PENALTY * self.cost.stiffness(self.model, Q[0], float(np.mean(self.dts)))
         if self.clearance is not None:  # per m^2 as the limits' per rad^2: a metre of lever
             self.clearance.weight = self.limits.weight
+        if self.effort is not None:  # per s of the relative excess: 1 % past a limit weighs like 10 mrad
+            self.effort.weight = self.limits.weight / float(np.mean(self.dts))
         total, cleanups = 0, 0
         for _ in range(_RAISES + 1):
             # past the cap, a motion still outside a limit gets _CLEANUP more iterations a raise
@@ -173,6 +181,8 @@ class PathProblem:
                 self.limits.weight *= 100.0
             if self.clearance is not None and self.clearance.violation(Q) > 1e-9:
                 self.clearance.weight *= 100.0
+            if self.effort is not None and self.effort.violation(Q) > 1e-9:
+                self.effort.weight *= 100.0
         if self.violation(Q) > 1e-9:
             return PolishResult(Q, res.energy, total, False, f"limits violated ({res.message})")
         return PolishResult(Q, res.energy, total, res.converged, res.message)
