@@ -3,7 +3,10 @@
 Everything is measured side by side in one process, interleaved, and reported as
 medians of ``repeat`` runs, so the ratios hold whatever the machine's speed.
 Targets from the issues: a mean window time of the paper's PMKE at most 10 LSV IK
-steps, a PMKE run at most 1.3 LSV runs, a GLOBAL run at most 20 LSV runs. The
+steps, a PMKE run at most 1.3 LSV runs, a GLOBAL run at most 20 LSV runs, an LSV IK step
+at most twice the *floor*: a bare loop, in this process, of what any IK step must do
+with Pinocchio from Python (the frame's Jacobian with the forward kinematics, its
+placement, the task error, a pseudoinverse step and Pinocchio's integrate). The
 paper reports about 2.1 ms per window and 0.9 s per run (Matlab with a C optimiser).
 """
 
@@ -13,6 +16,9 @@ import statistics
 import time
 from pathlib import Path
 
+import numpy as np
+import pinocchio as pin
+
 from pmke.config.runfile import Config, load_config
 from pmke.planners import make_planner
 
@@ -21,6 +27,23 @@ def _timed(fn):
     start = time.perf_counter()
     out = fn()
     return time.perf_counter() - start, out
+
+
+def floor_run(cfg: Config) -> float | None:
+    """Seconds of the bare Pinocchio loop (module docstring) over the config's IK steps; None on a free base."""
+    robot = cfg.robot
+    if robot.free_base is not None:
+        return None
+    model, data, fid, m = robot.model, robot.model.createData(), robot.frame_id, robot.m
+    x_ref = cfg.path.sample(np.arange(cfg.path.steps(cfg.dt) + 1) * cfg.dt)[0]
+    q = robot.to_pin(np.asarray(cfg.q_init, float))
+    start = time.perf_counter()
+    for x in x_ref[1:]:
+        J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
+        pin.updateFramePlacement(model, data, fid)
+        e = robot.task_error(data.oMf[fid], x)
+        q = pin.integrate(model, q, np.linalg.pinv(J[:m] if m < 6 else J) @ e)
+    return time.perf_counter() - start
 
 
 def bench(config: Config | str | Path, repeat: int = 7, with_global: bool = False) -> dict:
@@ -34,8 +57,12 @@ def bench(config: Config | str | Path, repeat: int = 7, with_global: bool = Fals
         p.plan(*args)  # warm caches before timing
     runs: dict[str, list[float]] = {n: [] for n in names}
     windows: dict[str, list[float]] = {"pmke_paper": [], "pmke": []}
+    floors: list[float] = []
     motions = {}
     for _ in range(repeat):  # interleaved, so all see the same machine load
+        floor = floor_run(cfg)
+        if floor is not None:
+            floors.append(floor)
         for n, p in planners.items():
             seconds, motions[n] = _timed(lambda p=p: p.plan(*args))
             runs[n].append(seconds)
@@ -51,6 +78,8 @@ def bench(config: Config | str | Path, repeat: int = 7, with_global: bool = Fals
         "window_over_lsv_step": {n: med(w * 1e-3 / (t / steps) for w, t in zip(v, runs["lsv"], strict=True))
                                  for n, v in windows.items()},
         "updates": {n: motions[n].diagnostics["updates"] for n in windows},
+        "floor_s": med(floors) if floors else None,
+        "lsv_over_floor": med(a / b for a, b in zip(runs["lsv"], floors, strict=True)) if floors else None,
     }
     if with_global:
         seconds, _ = _timed(lambda: make_planner("global", cfg.settings("global")).plan(*args))
@@ -67,6 +96,9 @@ def format_bench(b: dict) -> str:
         f"  LSV run {b['run_s']['lsv']:.3f} s ({1e3 * b['run_s']['lsv'] / b['steps']:.3f} ms per IK step); "
         f"WPINV run {b['run_s']['wpinv']:.3f} s ({r['wpinv']:.2f} LSV runs)",
     ]
+    if b.get("floor_s") is not None:
+        lines.append(f"  floor (bare Pinocchio loop) {1e3 * b['floor_s'] / b['steps']:.3f} ms per IK step; LSV step = "
+                     f"{b['lsv_over_floor']:.2f} floors {goal(b['lsv_over_floor'] <= 2, 'at most 2')}")
     for n, label in (("pmke_paper", "paper PMKE"), ("pmke", "improved PMKE")):
         lines.append(f"  {label}: window {b['window_ms'][n]:.2f} ms = {w[n]:.1f} LSV IK steps "
                      f"({b['updates'][n]} windows); run {b['run_s'][n]:.3f} s = {r[n]:.2f} LSV runs")
