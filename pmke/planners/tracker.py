@@ -99,6 +99,7 @@ class Tracker:
         self.max_step = robot.velocity_limit * dt if dt else np.full(robot.nv, np.inf)
         self.max_change = robot.acceleration_limit * dt**2 if dt else np.full(robot.nv, np.inf)
         self.dt, self.collision = dt, avoided(robot) if dt else None
+        self._all_finite_change = bool(np.all(np.isfinite(self.max_change)))
 
     def on(self, robot: ArmModel) -> Tracker:
         """This step on ``robot``, the same arm with its free base anchored elsewhere (the tracking loop's
@@ -128,17 +129,29 @@ class Tracker:
         (this step included) the speed is also kept low enough to stop by the end
         of the run: |dq| <= acceleration_limit dt^2 steps_left.
         """
+        # elementwise and exact (max, min, no reordered sums): a hot path, so no np.where, clip or errstate
+        # where every acceleration limit is finite, the usual case
         to_lower, to_upper = self.robot.difference(q, self.lower), self.robot.difference(q, self.upper)
         c = self.max_change
-        with np.errstate(invalid="ignore", over="ignore"):  # inf limits give inf rooms
-            brake_hi = np.where(np.isfinite(c), c * (np.sqrt(2.25 + 2 * np.maximum(to_upper, 0) / c) - 1.5), np.inf)
-            brake_lo = np.where(np.isfinite(c), -c * (np.sqrt(2.25 + 2 * np.maximum(-to_lower, 0) / c) - 1.5), -np.inf)
-        stop = c * steps_left if steps_left is not None else np.inf
-        lo = np.minimum(np.maximum.reduce([to_lower, -self.max_step, brake_lo, -stop * np.ones_like(c)]), 0.0)
-        hi = np.maximum(np.minimum.reduce([to_upper, self.max_step, brake_hi, stop * np.ones_like(c)]), 0.0)
-        if dq_prev is None or not np.all(np.isfinite(c)):
+        if self._all_finite_change:
+            brake_hi = c * (np.sqrt(2.25 + 2 * np.maximum(to_upper, 0) / c) - 1.5)
+            brake_lo = -c * (np.sqrt(2.25 + 2 * np.maximum(-to_lower, 0) / c) - 1.5)
+        else:
+            with np.errstate(invalid="ignore", over="ignore"):  # inf limits give inf rooms
+                brake_hi = np.where(np.isfinite(c), c * (np.sqrt(2.25 + 2 * np.maximum(to_upper, 0) / c) - 1.5),
+                                    np.inf)
+                brake_lo = np.where(np.isfinite(c), -c * (np.sqrt(2.25 + 2 * np.maximum(-to_lower, 0) / c) - 1.5),
+                                    -np.inf)
+        lo = np.maximum(np.maximum(to_lower, -self.max_step), brake_lo)
+        hi = np.minimum(np.minimum(to_upper, self.max_step), brake_hi)
+        if steps_left is not None:
+            with np.errstate(invalid="ignore"):  # an inf limit times the steps left
+                stop = c * steps_left
+            lo, hi = np.maximum(lo, -stop), np.minimum(hi, stop)
+        lo, hi = np.minimum(lo, 0.0), np.maximum(hi, 0.0)
+        if dq_prev is None or not self._all_finite_change:
             return lo, hi
-        return np.clip(dq_prev - c, lo, hi), np.clip(dq_prev + c, lo, hi)
+        return np.minimum(np.maximum(dq_prev - c, lo), hi), np.minimum(np.maximum(dq_prev + c, lo), hi)
 
     def _least(self, J: np.ndarray, e: np.ndarray, d0: np.ndarray | None, damped: bool | None = None):
         """argmin |dq - d0| under J dq = e (damped least squares when damped): (dq, sigma_min, damped)."""
