@@ -9,7 +9,7 @@ import pytest
 
 import pmke
 
-from helpers import ARMS, PAPER
+from helpers import ARMS, PAPER, ROOT
 
 
 def test_run_writes_result_json_and_motion_npz(tmp_path, result, cli):
@@ -75,6 +75,17 @@ def test_bench_reports_ratios():
     assert b["updates"] == {"pmke_paper": 17, "pmke": 20} and b["over_lsv"]["pmke"] > 0
     text = format_bench(b)
     assert "LSV IK steps" in text and "improved PMKE" in text and "paper PMKE" in text
+    assert "floor (bare Pinocchio loop)" in text and b["lsv_over_floor"] > 0
+
+
+def test_the_bench_floor_is_a_real_ik_loop():
+    """The floor's bare Pinocchio loop tracks the path as the planners do (its one Newton step a sample leaves
+    the path's curvature, O(step^2)), so the floor measures real work, not a shortcut."""
+    from pmke.studies.bench import floor_run
+
+    _, error = floor_run(pmke.load_config(PAPER / "sim1.yaml"))
+    assert error < 1e-6
+    assert floor_run(pmke.load_config(ROOT / "configs" / "space" / "sim1_free.yaml")) is None
 
 
 def test_plan_accepts_a_path_and_a_planner_override():

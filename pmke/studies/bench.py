@@ -29,21 +29,27 @@ def _timed(fn):
     return time.perf_counter() - start, out
 
 
-def floor_run(cfg: Config) -> float | None:
-    """Seconds of the bare Pinocchio loop (module docstring) over the config's IK steps; None on a free base."""
+def floor_run(cfg: Config) -> tuple[float, float] | None:
+    """Seconds of the bare Pinocchio loop (module docstring) over the config's IK steps, and the largest task
+    error it left after a step (m or rad: a real IK loop tracks the path); None on a free base."""
     robot = cfg.robot
     if robot.free_base is not None:
         return None
     model, data, fid, m = robot.model, robot.model.createData(), robot.frame_id, robot.m
     x_ref = cfg.path.sample(np.arange(cfg.path.steps(cfg.dt) + 1) * cfg.dt)[0]
     q = robot.to_pin(np.asarray(cfg.q_init, float))
+    errors = np.empty(len(x_ref))
     start = time.perf_counter()
-    for x in x_ref[1:]:
+    for k, x in enumerate(x_ref[1:]):
         J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
         pin.updateFramePlacement(model, data, fid)
         e = robot.task_error(data.oMf[fid], x)
+        errors[k] = np.max(np.abs(robot.task_error(data.oMf[fid], x_ref[k])))  # the step before's residual
         q = pin.integrate(model, q, np.linalg.pinv(J[:m] if m < 6 else J) @ e)
-    return time.perf_counter() - start
+    seconds = time.perf_counter() - start
+    pin.framesForwardKinematics(model, data, q)
+    errors[-1] = np.max(np.abs(robot.task_error(data.oMf[fid], x_ref[-1])))
+    return seconds, float(np.max(errors))
 
 
 def bench(config: Config | str | Path, repeat: int = 7, with_global: bool = False) -> dict:
@@ -62,7 +68,7 @@ def bench(config: Config | str | Path, repeat: int = 7, with_global: bool = Fals
     for _ in range(repeat):  # interleaved, so all see the same machine load
         floor = floor_run(cfg)
         if floor is not None:
-            floors.append(floor)
+            floors.append(floor[0])
         for n, p in planners.items():
             seconds, motions[n] = _timed(lambda p=p: p.plan(*args))
             runs[n].append(seconds)
