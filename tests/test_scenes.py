@@ -141,6 +141,21 @@ def test_global_keeps_the_arm_off_its_spacecraft_at_or_below_pmke():
     assert best.kinetic_energy_integral > blind.kinetic_energy_integral
 
 
+@pytest.mark.slow  # 15-35 s each: the slow set, which CI runs too
+@pytest.mark.parametrize("name", ["panda_box", "panda_shelf"])
+def test_global_beside_the_crate_and_in_the_shelf_is_clear_and_at_or_below_pmke(name):
+    """On 200 samples (no random starts, a time limit far past what it takes): GLOBAL's motion is valid, keeps the
+    margin, and is at or below PMKE's."""
+    path = SCENES / f"{name}.yaml"
+    raw = small_raw(path)
+    raw["planner"]["global"]["time_limit"] = 3600
+    cfg = pmke.config_from_dict(raw, base=SCENES, source=path)
+    best, local = pmke.plan(cfg, "global"), pmke.plan(cfg, "pmke")
+    assert best.ok and local.ok, (best.status_reason, local.status_reason)
+    assert best.metrics["min_distance"] > 0
+    assert best.kinetic_energy_integral <= local.kinetic_energy_integral * (1 + 1e-9)
+
+
 def _penetrates(cfg: pmke.Config, motion) -> bool:
     """An independent check from q alone: coal on the URDF's link boxes and the obstacles, at every sample and
     every midpoint."""

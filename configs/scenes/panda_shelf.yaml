@@ -18,3 +18,4 @@ path:
 planner:
   name: pmke
   dt: 0.01
+  global: {time_limit: 300}   # about 60-100 s alone on a 2-core machine; room for a busy one
