@@ -53,3 +53,14 @@ def test_file_names_that_are_not_utf8_run_and_compare(tmp_path, cli, one_line_er
     assert comp.returncode == 0, comp.stderr
     assert "sim\ufffd" in comp.stdout and (tmp_path / "cmp" / "sim\ufffd" / "lsv" / "result.json").is_file()
     one_line_error(cli("run", str(tmp_path / os.fsdecode(b"none\xff.yaml"))), "no such config file")
+
+
+def test_a_settings_type_maps_to_its_run_file_kind_or_says_it_has_none():
+    """The planner section reads each setting's kind from the settings class's type hints: a list of numbers is a
+    list of numbers (the annotation-string bridge it replaces raised KeyError), an unknown type names itself."""
+    from pmke.config.planner_section import _kind, own_settings
+
+    assert _kind("p", "k", list[float]) == "floats" and _kind("p", "k", float | None) == "float"
+    assert own_settings("global")["time_limit"].kind == "float" and own_settings("pmke")["horizon"].kind == "int"
+    with pytest.raises(TypeError, match="planner p: setting k of type"):
+        _kind("p", "k", dict)
