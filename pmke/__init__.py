@@ -7,6 +7,7 @@ report, plots, replay.
 from pmke import compat
 from pmke.api import plan
 from pmke.config.runfile import Config, config_from_dict, load_config
+from pmke.config.schema import run_file_schema
 from pmke.costs import COSTS, Cost, get_cost
 from pmke.exceptions import (
     ConfigError,
@@ -31,7 +32,8 @@ __all__ = [
     "PMKESettings", "PathError", "PlannerError", "PmkeError", "Result", "ResultError", "Robot", "RobotError",
     "SettingsError", "SweepError", "bench", "config_from_dict", "export", "format_table", "get_cost",
     "load_config", "load_result",
-    "load_robot", "load_sweep", "make_planner", "plan", "run_compare", "run_sweep", "trajectory", "tune",
+    "load_robot", "load_sweep", "make_planner", "plan", "run_compare", "run_file_schema", "run_sweep", "trajectory",
+    "tune",
 ]
 
 _LAZY = {"run_sweep": "pmke.sweep", "load_sweep": "pmke.sweep", "tune": "pmke.sweep.tune"}

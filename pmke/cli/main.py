@@ -17,7 +17,7 @@ from pathlib import Path
 
 from pmke.cli.args import positive_int
 from pmke.costs import COSTS
-from pmke.exceptions import PmkeError
+from pmke.exceptions import ConfigError, PmkeError
 from pmke.io.staging import check_destination
 
 EXIT_INVALID = 3  # pmke run wrote a motion whose status is not ok
@@ -99,6 +99,24 @@ def _cmd_robots(args: argparse.Namespace) -> None:
         print(f"{entry.name:8} {robot.nv:>3}  {entry.ee_frame}")
 
 
+def _cmd_schema(args: argparse.Namespace) -> None:
+    import json
+
+    from pmke.config.schema import run_file_schema
+
+    text = json.dumps(run_file_schema(), indent=2) + "\n"
+    if args.out is None:
+        sys.stdout.write(text)
+        return
+    out = Path(args.out)
+    if not out.parent.is_dir():
+        raise ConfigError(f"--out: the folder {out.parent} does not exist")
+    staged = out.with_name(f".{out.name}.partial")
+    staged.write_text(text)
+    staged.replace(out)  # whole or not at all
+    print(f"wrote {out}")
+
+
 def _cmd_inspect(args: argparse.Namespace) -> None:
     from pmke.io.report import describe_robot
     from pmke.model.robot import load_robot
@@ -147,6 +165,10 @@ def build_parser() -> argparse.ArgumentParser:
     e.set_defaults(func=_cmd_export)
 
     sub.add_parser("robots", help="list the arms loadable by name").set_defaults(func=_cmd_robots)
+
+    s = sub.add_parser("schema", help="the run file's JSON Schema, for editors' YAML language servers")
+    s.add_argument("--out", help="write it to this file (default: print it)")
+    s.set_defaults(func=_cmd_schema)
 
     i = sub.add_parser("inspect", help="joints, limits, frames and redundancy of a robot")
     i.add_argument("robot", help="URDF path or example-robot-data name")
