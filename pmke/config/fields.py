@@ -59,7 +59,7 @@ def plain(value: Any) -> Any:
     return value
 
 
-def _is_number(v: Any) -> bool:
+def is_number(v: Any) -> bool:
     return isinstance(v, (int, float)) and not isinstance(v, bool)
 
 
@@ -74,7 +74,7 @@ def coerce(where: str, kind: str, v: Any) -> Any:
 
     if kind == "float":
         v = _yaml11_float(v)
-        if not _is_number(v):
+        if not is_number(v):
             raise bad("a number")
         if not math.isfinite(v):
             raise ConfigError(f"{where}: must be a finite number (got {v})")
@@ -97,7 +97,7 @@ def coerce(where: str, kind: str, v: Any) -> Any:
         return list(v)
     if kind == "floats":
         v = [_yaml11_float(x) for x in v] if isinstance(v, list) else v
-        if not isinstance(v, list) or not all(_is_number(x) for x in v):
+        if not isinstance(v, list) or not all(is_number(x) for x in v):
             raise bad("a list of numbers")
         if not all(math.isfinite(x) for x in v):
             raise ConfigError(f"{where}: must be finite numbers (got {v})")

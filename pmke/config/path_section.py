@@ -30,7 +30,7 @@ PATH_FIELDS = {
     "rest": Field("bool", True),
 }
 
-_NEEDS = {"line": ("direction", "length"), "circle": (), "waypoints": ("points",), "samples": ("file",)}
+PATH_NEEDS = {"line": ("direction", "length"), "circle": (), "waypoints": ("points",), "samples": ("file",)}
 
 
 def path_echo(sec: dict) -> dict[str, Any]:
@@ -43,7 +43,7 @@ def path_echo(sec: dict) -> dict[str, Any]:
 
 
 def path_from_section(sec: dict, robot: Robot, q_init: np.ndarray) -> TimedPath:
-    for key in _NEEDS[sec["type"]]:
+    for key in PATH_NEEDS[sec["type"]]:
         if sec[key] is None:
             raise ConfigError(f"path.{key}: required for a {sec['type']} path")
     placement = robot.frame_placement(q_init)

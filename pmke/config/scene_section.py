@@ -46,9 +46,9 @@ COLLISION_FIELDS = {
     "avoid": Field("bool", True),
 }  # and disabled_pairs, a list of name pairs
 
-_POSE = {"name": Field("str", None), "shape": Field("str"), "xyz": Field("floats", None),
+POSE_FIELDS = {"name": Field("str", None), "shape": Field("str"), "xyz": Field("floats", None),
          "rpy": Field("floats", None), "quat": Field("floats", None)}
-_SHAPE_FIELDS = {
+SHAPE_FIELDS = {
     "box": {"size": Field("floats")},
     "sphere": {"radius": Field("float")},
     "cylinder": {"radius": Field("float"), "length": Field("float")},
@@ -118,7 +118,7 @@ def _obstacle(where: str, raw: Any, base: Path | None, i: int) -> Obstacle:
         raise ConfigError(f"{where}.shape: {'required' if shape is None else repr(shape) + ' is not a shape'}"
                           f"{did_you_mean(shape, SHAPES) if isinstance(shape, str) else ''}; shapes: "
                           f"{', '.join(SHAPES)}")
-    fields = {**_POSE, **_SHAPE_FIELDS[shape]}
+    fields = {**POSE_FIELDS, **SHAPE_FIELDS[shape]}
     if shape == "plane":  # placed by its normal and offset
         fields = {k: f for k, f in fields.items() if k not in ("xyz", "rpy", "quat")}
     sec = validate_section(where, raw, fields)

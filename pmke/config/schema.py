@@ -18,10 +18,10 @@ from typing import Any
 from pmke.config.base_section import BASE_FIELDS
 from pmke.config.fields import Field
 from pmke.config.path_files import SAMPLES_KEYS
-from pmke.config.path_section import _NEEDS, PATH_FIELDS
+from pmke.config.path_section import PATH_FIELDS, PATH_NEEDS
 from pmke.config.planner_section import DEFAULT_PLANNER, own_settings
 from pmke.config.robot_section import PER_JOINT, ROBOT_FIELDS
-from pmke.config.scene_section import _POSE, _SHAPE_FIELDS, COLLISION_FIELDS
+from pmke.config.scene_section import COLLISION_FIELDS, POSE_FIELDS, SHAPE_FIELDS
 from pmke.model.motors import ASSUMED
 from pmke.planners import PLANNERS, TrackerSettings
 
@@ -73,7 +73,7 @@ def _robot() -> dict[str, Any]:
 def _path() -> dict[str, Any]:
     samples = {k: PATH_FIELDS[k] for k in SAMPLES_KEYS}
     branches = [_section(samples, {"type": {"const": "samples"}}) | {"required": ["type", "file"]}]
-    for kind, needs in _NEEDS.items():
+    for kind, needs in PATH_NEEDS.items():
         if kind == "samples":
             continue
         fields = {k: f for k, f in PATH_FIELDS.items() if k not in ("file", "rest")}
@@ -110,8 +110,8 @@ def _motors() -> dict[str, Any]:
 
 def _scene() -> dict[str, Any]:
     shapes = []
-    for shape, fields in _SHAPE_FIELDS.items():
-        sec = _section({**_POSE, **fields}, {"shape": {"const": shape}})
+    for shape, fields in SHAPE_FIELDS.items():
+        sec = _section({**POSE_FIELDS, **fields}, {"shape": {"const": shape}})
         sec["required"] = ["shape", *[k for k, f in fields.items() if f.required]]
         shapes.append(sec)
     return {"type": "array", "items": {"oneOf": shapes}}

@@ -39,7 +39,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from pmke.model.robot import Robot, _frame_id, frame_jacobian, frame_points, symmetric
+from pmke.model.robot import Robot, frame_id_of, frame_jacobian, frame_points, symmetric
 
 SEGMENT_QUADRATURE = np.polynomial.legendre.leggauss(3)  # nodes and weights on [-1, 1] of a segment's twist
 _FD = 1e-6  # rad: finite-difference step of d(H* a)/dq and of the base along a segment
@@ -92,7 +92,7 @@ class FloatingArm(Robot):
         self.root, self.fmodel = mounted(arm.model, root, "floating_base", body)
         self.fmodel.gravity = pin.Motion.Zero()
         self.fdata = self.fmodel.createData()
-        self.fee = _frame_id(self.fmodel, arm.ee_frame)
+        self.fee = frame_id_of(self.fmodel, arm.ee_frame)
         self.nqb = self.root.nq
         self._lower_indices = np.tril_indices(self.fmodel.nv, -1)
         self._exact_far = True

@@ -92,7 +92,7 @@ class Robot:
         self.motors = None  # pmke.model.motors.Motors of the electrical cost (None: the assumed motors)
         self.collision = None  # pmke.model.collision.CollisionModel (None: no geometry is checked)
         self._data = model.createData()
-        self.frame_id = _frame_id(model, ee_frame)
+        self.frame_id = frame_id_of(model, ee_frame)
         self.joints = _joint_infos(model, name)
         self.nv = model.nv
         self.m = TASK_ROWS[task]
@@ -283,7 +283,7 @@ def symmetric(upper: np.ndarray, lower: tuple[np.ndarray, np.ndarray]) -> np.nda
     return M
 
 
-def _frame_id(model: pin.Model, name: str) -> int:
+def frame_id_of(model: pin.Model, name: str) -> int:
     """Id of the frame called ``name``; a body frame wins where names repeat."""
     ids = [i for i, f in enumerate(model.frames) if f.name == name]
     bodies = [i for i in ids if model.frames[i].type == pin.FrameType.BODY]

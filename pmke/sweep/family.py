@@ -27,7 +27,7 @@ from typing import Any
 
 import numpy as np
 
-from pmke.config.fields import _is_number
+from pmke.config.fields import is_number
 from pmke.config.runfile import config_from_dict
 from pmke.exceptions import ConfigError, PmkeError, SweepError, did_you_mean
 from pmke.model.robot import TASK_ROWS, load_robot
@@ -80,11 +80,11 @@ def parse_family(raw: Any, base: Path) -> Family:
     if not isinstance(shapes, list) or not shapes or not set(shapes) <= set(SHAPES):
         raise SweepError(f"family.shapes: expected a non-empty list of {', '.join(SHAPES)}")
     size = raw.get("size", [0.05, 0.3])
-    if not (isinstance(size, list) and len(size) == 2 and all(_is_number(s) for s in size) and 0 < size[0] <= size[1]):
+    if not (isinstance(size, list) and len(size) == 2 and all(is_number(s) for s in size) and 0 < size[0] <= size[1]):
         raise SweepError("family.size: expected [smallest, largest] in m, 0 < smallest <= largest")
     duration, spread = _positive("duration", raw.get("duration", 10.0)), _positive("spread", raw.get("spread", 0.4))
     centre = raw.get("q_center")
-    if centre is not None and not (isinstance(centre, list) and all(_is_number(c) for c in centre)):
+    if centre is not None and not (isinstance(centre, list) and all(is_number(c) for c in centre)):
         raise SweepError("family.q_center: expected a list of joint values")
     planner = raw.get("planner") or {}
     if not isinstance(planner, dict):
@@ -158,6 +158,6 @@ def whole(where: str, v: Any, least: int) -> int:
 
 
 def _positive(key: str, v: Any) -> float:
-    if not (_is_number(v) and v > 0):
+    if not (is_number(v) and v > 0):
         raise SweepError(f"family.{key}: expected a number > 0, got {v!r}")
     return float(v)

@@ -23,7 +23,7 @@ import numpy as np
 from scipy.interpolate import PPoly
 
 
-def _row(p: int, tau: float, d: int) -> np.ndarray:
+def spline_row(p: int, tau: float, d: int) -> np.ndarray:
     """Coefficients (ascending powers) mapping c to the d-th derivative at tau."""
     r = np.zeros(p + 1)
     for i in range(d, p + 1):
@@ -42,7 +42,7 @@ def _accel_gram(p: int, span: float) -> np.ndarray:
 
 
 @lru_cache(maxsize=64)
-def _system(spans: tuple[float, ...]) -> tuple[int, np.ndarray, list[tuple[str, int]]]:
+def spline_system(spans: tuple[float, ...]) -> tuple[int, np.ndarray, list[tuple[str, int]]]:
     """Degree, and the matrix mapping the condition values to the coefficients.
 
     The conditions depend only on the spans, so PMKE's windows (all spans dT)
@@ -61,15 +61,15 @@ def _system(spans: tuple[float, ...]) -> tuple[int, np.ndarray, list[tuple[str, 
         tags.append(tag)
 
     for k in range(h):
-        add([(k, _row(p, 0.0, 0))], ("knot", k))
-        add([(k, _row(p, spans[k], 0))], ("knot", k + 1))
-    add([(0, _row(p, 0.0, 1))], ("v0", 0))
-    add([(0, _row(p, 0.0, 2))], ("a0", 0))
-    add([(h - 1, _row(p, spans[-1], 1))], ("zero", 0))
-    add([(h - 1, _row(p, spans[-1], 2))], ("zero", 0))
+        add([(k, spline_row(p, 0.0, 0))], ("knot", k))
+        add([(k, spline_row(p, spans[k], 0))], ("knot", k + 1))
+    add([(0, spline_row(p, 0.0, 1))], ("v0", 0))
+    add([(0, spline_row(p, 0.0, 2))], ("a0", 0))
+    add([(h - 1, spline_row(p, spans[-1], 1))], ("zero", 0))
+    add([(h - 1, spline_row(p, spans[-1], 2))], ("zero", 0))
     for k in range(1, h):
         for d in (1, 2):
-            add([(k - 1, _row(p, spans[k - 1], d)), (k, -_row(p, 0.0, d))], ("zero", 0))
+            add([(k - 1, spline_row(p, spans[k - 1], d)), (k, -spline_row(p, 0.0, d))], ("zero", 0))
     A = np.array(rows)
     if A.shape[0] == A.shape[1]:
         return p, np.linalg.inv(A), tags
@@ -89,7 +89,7 @@ def fit_prediction_spline(times: np.ndarray, knots: np.ndarray, v0: np.ndarray, 
     times = np.asarray(times, float)
     knots = np.atleast_2d(np.asarray(knots, float))
     h, n = len(times) - 1, knots.shape[1]
-    p, solve, tags = _system(tuple(np.round(np.diff(times), 12)))
+    p, solve, tags = spline_system(tuple(np.round(np.diff(times), 12)))
     values = {"v0": np.asarray(v0, float), "a0": np.asarray(a0, float), "zero": np.zeros(n)}
     B = np.array([knots[i] if tag == "knot" else values[tag] for tag, i in tags])
     coef = solve @ B
@@ -106,12 +106,12 @@ def midspan_weights(times: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
     """
     spans = np.diff(np.asarray(times, float))
     h = len(spans)
-    p, solve, tags = _system(tuple(np.round(spans, 12)))
+    p, solve, tags = spline_system(tuple(np.round(spans, 12)))
     w = p + 1
     Wk, wv, wa = np.zeros((h, h + 1)), np.zeros(h), np.zeros(h)
     for k, span in enumerate(spans):
         row = np.zeros(w * h)
-        row[k * w : (k + 1) * w] = _row(p, span / 2, 0)
+        row[k * w : (k + 1) * w] = spline_row(p, span / 2, 0)
         weights = row @ solve  # over the condition rows
         for (tag, i), c in zip(tags, weights, strict=True):
             if tag == "knot":

@@ -23,7 +23,7 @@ import numpy as np
 
 from pmke.costs import TorqueCost
 from pmke.model.interface import ArmModel
-from pmke.planners.predictive.spline import _row, _system
+from pmke.planners.predictive.spline import spline_row, spline_system
 
 NODES = 4  # Gauss-Legendre points per span: a quartic's torques to high order
 
@@ -35,7 +35,7 @@ def spline_maps(spans: tuple[float, ...], nodes: int = NODES, last: bool = True)
 
     ``last`` False leaves the last span out (the spline brakes there to rest; the motion goes on).
     """
-    p, solve, tags = _system(spans)
+    p, solve, tags = spline_system(spans)
     h, w = len(spans), p + 1
     x, wx = np.polynomial.legendre.leggauss(nodes)
     rows, weights = [], []
@@ -44,7 +44,7 @@ def spline_maps(spans: tuple[float, ...], nodes: int = NODES, last: bool = True)
             tau = 0.5 * span * (xi + 1.0)
             r = np.zeros((3, w * h))
             for d in range(3):
-                r[d, k * w:(k + 1) * w] = _row(p, tau, d)
+                r[d, k * w:(k + 1) * w] = spline_row(p, tau, d)
             rows.append(r @ solve)
             weights.append(0.5 * span * wi)
     R = np.array(rows).transpose(1, 0, 2)  # (3, S, conditions)
