@@ -219,33 +219,28 @@ class FloatingPathProblem(PathProblem):
                 out[k] -= 0.5 * (X + X.T)
         return out
 
-    def _damped_step(self, Q: np.ndarray, F: float, mu: float, tol: float):
-        """One accepted step (as :meth:`PathProblem._damped_step`) from the KKT system."""
+    def _newton_solver(self, Q: np.ndarray):
+        """As :meth:`PathProblem._newton_solver`, from the KKT system over joints and base (the joints' part of
+        the step; None where the system is singular or a saddle)."""
         N, n, s = self.N, self.n, self.n + self.nb
         W, A, gy, scale = self._kkt(Q)
         nc = A.shape[0]
         joints = (np.arange(N)[:, None] * s + np.arange(n)).ravel()
         rhs = np.concatenate([-gy, np.zeros(nc)])
-        while mu < 1e6:
+
+        def solve(mu: float) -> tuple[np.ndarray, float] | None:
             damp = sparse.coo_matrix((np.full(len(joints), mu * scale), (joints, joints)), shape=W.shape)
             K = sparse.bmat([[W + damp, A.T], [A, None]], format="csc")
             try:
                 y = splu(K).solve(rhs)[: len(gy)]
             except RuntimeError:  # singular
-                mu *= 10
-                continue
+                return None
             Wy = W @ y
             if not np.all(np.isfinite(y)) or y @ Wy + mu * scale * y[joints] @ y[joints] <= 0:
-                mu *= 10  # a saddle: damp more
-                continue
-            pred = -(gy @ y) - 0.5 * y @ Wy
-            if pred <= tol * F:
-                return None
-            accepted = self._trial(Q, y.reshape(N, s)[:, :n], F, pred, mu)
-            if accepted:
-                return accepted
-            mu *= 10
-        return None
+                return None  # a saddle: damp more
+            return y.reshape(N, s)[:, :n], -(gy @ y) - 0.5 * y @ Wy
+
+        return solve
 
 
 def _least_squares_multipliers(A: sparse.csr_matrix, g: np.ndarray) -> np.ndarray:

@@ -220,24 +220,40 @@ class PathProblem:
     def _damped_step(self, Q: np.ndarray, F: float, mu: float, tol: float):
         """One accepted Levenberg-Marquardt step: (Q, E, F, mu), or None when none gains more than tol F.
 
-        The damping mu (relative to the mean diagonal of the reduced Hessian) grows
-        tenfold after a rejected trial and shrinks fivefold after a very good one.
+        The damping mu (relative to the mean diagonal of the Newton system) grows
+        tenfold after a rejected trial or a system that is not positive definite, and
+        shrinks fivefold after a very good step. The loop is every problem's; the system
+        is its own (:meth:`_newton_solver`).
         """
-        Z, gz, ab = self._reduced_model(Q)
-        scale = float(np.mean(np.abs(ab[-1]))) or 1.0
+        solve = self._newton_solver(Q)
         while mu < 1e6:
-            z = _solve(ab, gz, mu * scale)
-            if z is None:  # not positive definite: more damping
+            out = solve(mu)
+            if out is None:  # not positive definite: more damping
                 mu *= 10
                 continue
-            pred = -(gz @ z) - 0.5 * z @ _banded_matvec(ab, z)
+            step, pred = out
             if pred <= tol * F:
                 return None
-            accepted = self._trial(Q, np.einsum("kir,kr->ki", Z, z.reshape(-1, self.r)), F, pred, mu)
+            accepted = self._trial(Q, step, F, pred, mu)
             if accepted:
                 return accepted
             mu *= 10
         return None
+
+    def _newton_solver(self, Q: np.ndarray) -> Callable[[float], tuple[np.ndarray, float] | None]:
+        """``mu -> (step on samples 1..N (N, n), predicted decrease)`` of the reduced Newton system damped by
+        mu, or None where it is not positive definite."""
+        Z, gz, ab = self._reduced_model(Q)
+        scale = float(np.mean(np.abs(ab[-1]))) or 1.0
+
+        def solve(mu: float) -> tuple[np.ndarray, float] | None:
+            z = _solve(ab, gz, mu * scale)
+            if z is None:
+                return None
+            pred = -(gz @ z) - 0.5 * z @ _banded_matvec(ab, z)
+            return np.einsum("kir,kr->ki", Z, z.reshape(-1, self.r)), pred
+
+        return solve
 
     def _trial(self, Q: np.ndarray, step: np.ndarray, F: float, pred: float, mu: float):
         """The step (N, n) on samples 1..N, put back on the path: (Q, E, F, mu) when it gains at least a
