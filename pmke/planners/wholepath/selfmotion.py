@@ -26,8 +26,9 @@ from pmke.planners import clock
 def null_vector(J: np.ndarray) -> np.ndarray:
     """Unit null vector of an (n-1) x n matrix: the generalised cross product of its rows."""
     n = J.shape[1]
-    if n == 3:
-        v = np.cross(J[0], J[1])
+    if n == 3:  # np.cross's products and differences, written out: np.cross costs 50 us a call in overhead
+        a, b = J[0], J[1]
+        v = np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
     else:
         cols = np.array([[c for c in range(n) if c != j] for j in range(n)])
         v = np.linalg.det(np.transpose(J[:, cols], (1, 0, 2))) * (-1.0) ** np.arange(n)
