@@ -26,7 +26,7 @@ from pmke.planners.motion import Motion
 from pmke.planners.settings import TrackerSettings
 from pmke.planners.tracker import StepResult, Tracker
 
-__all__ = ["DeadlineReached", "Planner", "Progress", "StepResult", "Tracker", "run_tracking"]
+__all__ = ["DeadlineReached", "Planner", "Progress", "StepResult", "Tracker", "TrackingLoop", "run_tracking"]
 
 Progress = Callable[[str], None]
 _CHECK_EVERY = 32  # IK steps between two looks at the clock
@@ -81,6 +81,63 @@ class Planner:
         return Tracker(model, s.singular_threshold, s.corrections, dt=s.dt, metric=metric)
 
 
+class TrackingLoop:
+    """Eq. (2) one IK step at a time: what :func:`run_tracking` loops over, and what a streaming controller
+    (:mod:`pmke.online`) calls once a tick. The loop owns the motion so far and, on a free base, the anchor.
+
+    ``n_steps`` IK steps of ``dt`` s from ``q_init`` (the arm at rest at both ends); ``secondary`` as for
+    :func:`run_tracking`.
+    """
+
+    def __init__(self, model: ArmModel, q_init: np.ndarray, dt: float, tracker: Tracker, n_steps: int,
+                 secondary: Callable[[int, np.ndarray, np.ndarray, ArmModel], np.ndarray | None] | None = None
+                 ) -> None:
+        self.dt, self.n_steps, self.secondary, self.i = dt, n_steps, secondary, 0
+        self.q = np.empty((n_steps + 1, model.nv))
+        self.qd = np.zeros_like(self.q)
+        self.sigma = np.empty(n_steps + 1)
+        self.x = np.empty((n_steps + 1, model.m))
+        self.q[0] = q_init
+        self.floating = model.free_base is not None
+        self.base = None
+        if self.floating:  # a free base: integrated along the motion, step by step, from where the plan starts
+            model = model.free_base.at_start(q_init)
+            tracker = tracker.on(model)
+            self.base = np.empty((n_steps + 1, model.nqb))
+            self.base[0] = model.base_at(q_init)
+        self.model, self.tracker = model, tracker
+        self.singular_time: float | None = None
+
+    def step(self, x_next: np.ndarray) -> StepResult:
+        """IK step i (the next one) toward ``x_next``, the task vector at t_{i+1}."""
+        i, q, qd, model, dt = self.i, self.q, self.qd, self.model, self.dt
+        dq0 = self.secondary(i, q[i], qd[:i], model) if self.secondary else None
+        # from rest, to rest: the previous step (none before the first) and the steps left
+        r = self.tracker.step(q[i], x_next, dq0, qd[i - 1] * dt if i else np.zeros(model.nv), self.n_steps - i)
+        q[i + 1], self.x[i], self.sigma[i] = r.q, r.x, r.sigma_min
+        qd[i] = model.difference(q[i], r.q) / dt
+        if self.floating:  # the next step's model: the anchor moved to q_{i+1}, the base integrated there
+            self.model = model.advanced(r.q)
+            self.tracker = self.tracker.on(self.model)
+            self.base[i + 1] = self.model.b_anchor
+        if r.damped and self.singular_time is None:
+            self.singular_time = float(i * dt)
+        self.i += 1
+        return r
+
+    def motion(self, t: np.ndarray, x_ref: np.ndarray) -> Motion:
+        """The motion, after the last step: samples ``t`` (N+1,) and the reference ``x_ref`` (N+1, m)."""
+        q, qd, model = self.q, self.qd, self.model
+        placement, J_end = model.kinematics(q[-1])
+        self.sigma[-1] = np.linalg.svd(J_end, compute_uv=False)[-1]
+        self.x[-1] = model.task_vector(placement)
+        motion = Motion(t, q, qd, self.x, x_ref, self.sigma, self.singular_time is not None, self.singular_time)
+        if self.floating:
+            motion.base = self.base
+            motion.base_velocity = np.array([model.base_velocity_map(qi) @ v for qi, v in zip(q, qd, strict=True)])
+        return motion
+
+
 def run_tracking(
     model: ArmModel,
     path: TimedPath,
@@ -90,7 +147,7 @@ def run_tracking(
     secondary: Callable[[int, np.ndarray, np.ndarray, ArmModel], np.ndarray | None] | None = None,
     deadline: float | None = None,
 ) -> Motion:
-    """Integrate eq. (2) over the whole path.
+    """Integrate eq. (2) over the whole path (:class:`TrackingLoop`, every step).
 
     ``secondary(i, q_i, qd_history, model_i)`` returns ``dq0`` for step i (or None);
     ``qd_history`` holds the velocities of the steps done so far, ``model_i`` is the model at step i (on a
@@ -100,37 +157,9 @@ def run_tracking(
     n_steps = path.steps(dt)
     t = np.arange(n_steps + 1) * dt
     x_ref = path.sample(t)[0]
-    q = np.empty((n_steps + 1, model.nv))
-    qd = np.zeros_like(q)
-    sigma = np.empty(n_steps + 1)
-    x = np.empty_like(x_ref)
-    q[0] = q_init
-    floating = model.free_base is not None
-    if floating:  # a free base: integrated along the motion, step by step, from where the plan starts
-        model = model.free_base.at_start(q_init)
-        tracker = tracker.on(model)
-        base = np.empty((n_steps + 1, model.nqb))
-        base[0] = model.base_at(q_init)
-    singular_time = None
+    loop = TrackingLoop(model, q_init, dt, tracker, n_steps, secondary)
     for i in range(n_steps):
         if deadline is not None and i % _CHECK_EVERY == 0 and clock.now() > deadline:
             raise DeadlineReached(f"stopped by the deadline at t = {t[i]:g} s of {t[-1]:g} s")
-        dq0 = secondary(i, q[i], qd[:i], model) if secondary else None
-        # from rest, to rest: the previous step (none before the first) and the steps left
-        r = tracker.step(q[i], x_ref[i + 1], dq0, qd[i - 1] * dt if i else np.zeros(model.nv), n_steps - i)
-        q[i + 1], x[i], sigma[i] = r.q, r.x, r.sigma_min
-        qd[i] = model.difference(q[i], r.q) / dt
-        if floating:  # the next step's model: the anchor moved to q_{i+1}, the base integrated there
-            model = model.advanced(r.q)
-            tracker = tracker.on(model)
-            base[i + 1] = model.b_anchor
-        if r.damped and singular_time is None:
-            singular_time = float(t[i])
-    placement, J_end = model.kinematics(q[-1])
-    sigma[-1] = np.linalg.svd(J_end, compute_uv=False)[-1]
-    x[-1] = model.task_vector(placement)
-    motion = Motion(t, q, qd, x, x_ref, sigma, singular_time is not None, singular_time)
-    if floating:
-        motion.base = base
-        motion.base_velocity = np.array([model.base_velocity_map(qi) @ v for qi, v in zip(q, qd, strict=True)])
-    return motion
+        loop.step(x_ref[i + 1])
+    return loop.motion(t, x_ref)
