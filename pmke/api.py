@@ -12,6 +12,7 @@ from pmke.evaluate import metrics, validate
 from pmke.exceptions import ConfigError
 from pmke.io.result import Result
 from pmke.planners import Progress, make_planner
+from pmke.planners.motion import Motion
 
 
 def as_config(config: Config | dict | str | Path) -> Config:
@@ -45,10 +46,14 @@ def plan(config: Config | dict | str | Path, planner: str | None = None, progres
     solver = make_planner(name, config.settings(name), progress)
     start = time.perf_counter()
     motion = solver.plan(config.robot, config.path, config.q_init)
-    wall = time.perf_counter() - start
+    return judge(config, name, motion, time.perf_counter() - start)
+
+
+def judge(config: Config, planner: str, motion: Motion, wall: float) -> Result:
+    """The checked result of ``planner``'s ``motion`` on ``config`` (metrics, verdict), ``wall`` s to make it."""
     with np.errstate(over="ignore", invalid="ignore"):  # an overflow is the verdict's numerical_error
         s = metrics.series(config.robot, motion)
         summary = metrics.summary(config.robot, motion, s)
-    verdict = validate.check(config.robot, motion, summary, solver.settings.singular_threshold)
-    return Result(name, config.robot.name, motion, summary, s, config.echo(name), wall, verdict.status,
+    verdict = validate.check(config.robot, motion, summary, config.settings(planner).singular_threshold)
+    return Result(planner, config.robot.name, motion, summary, s, config.echo(planner), wall, verdict.status,
                   verdict.reason)

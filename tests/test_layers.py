@@ -23,7 +23,7 @@ LAYERS = [
     ["pmke.config"],  # run files onto model, path and settings
     ["pmke.io"],  # result folders, reports, trajectories out
     ["pmke.api"],  # pmke.plan
-    ["pmke.studies", "pmke.sweep"],  # many runs: Table 5, the benchmark; sweeps on Dask
+    ["pmke.studies", "pmke.sweep", "pmke.online"],  # many runs: Table 5, the benchmark; Dask sweeps; streaming
     ["pmke"],  # the package's public API
     ["pmke_viz"],  # reads results; never imported by the planning core
     ["pmke.cli", "pmke.__main__"],  # the command line composes planning and artifacts

@@ -53,13 +53,13 @@ def test_newton_matches_slsqp_on_random_windows(source, task, seed):
 @pytest.mark.parametrize("sim", ["sim1", "sim2", "sim3", "sim4"])
 def test_newton_matches_slsqp_on_every_window_of_the_paper_sims(sim, config, monkeypatch):
     windows = []
-    solve = pmke_planner._Predictor._solve
+    solve = pmke_planner.Predictor._solve
 
     def spy(self, problem, z0):
         windows.append((problem, z0))
         return solve(self, problem, z0)
 
-    monkeypatch.setattr(pmke_planner._Predictor, "_solve", spy)
+    monkeypatch.setattr(pmke_planner.Predictor, "_solve", spy)
     cfg = config(sim)
     pmke.make_planner("pmke_paper", cfg.settings("pmke_paper")).plan(cfg.robot, cfg.path, cfg.q_init)
     assert len(windows) == 17

@@ -47,6 +47,25 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_stream(args: argparse.Namespace) -> int:
+    from pmke.config.runfile import load_config
+    from pmke.online.stream import run_stream
+
+    config = load_config(args.config)
+    name = args.planner or config.planner
+    config.settings(name)  # an unknown planner, or settings that cannot hold, before any work
+    out = Path(args.out) if args.out else Path("runs") / config.name / f"{name}-stream"
+    check_destination(out)
+    run = run_stream(args.config, name, realtime=args.realtime, rate=args.rate)
+    run.save(out)
+    print(run.report())
+    print(f"wrote {out}/result.json, {out}/motion.npz and {out}/latency.json")
+    if not run.result.ok:
+        print(f"pmke: the motion is not valid ({run.result.status}): {run.result.status_reason}", file=sys.stderr)
+        return EXIT_INVALID
+    return 0
+
+
 def _cmd_compare(args: argparse.Namespace) -> None:
     from pmke.studies.compare import default_configs, format_table, planner_names, run_compare
     from pmke_viz.report import write_compare_artifacts
@@ -141,6 +160,15 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--planner", help="planner name (default: the config's)")
     r.add_argument("--out", help="output folder (default: runs/CONFIG/PLANNER)")
     r.set_defaults(func=_cmd_run)
+
+    st = sub.add_parser("stream", help="the streaming controller on a config's path: tick latency, late windows")
+    st.add_argument("config")
+    st.add_argument("--planner", help="lsv, wpinv, pmke or pmke_paper (default: the config's)")
+    st.add_argument("--realtime", action="store_true",
+                    help="keep the ticks' wall-clock pace (default: as fast as it can)")
+    st.add_argument("--rate", type=_rate, help="ticks per second of the pace (default: 1 / planner.dt)")
+    st.add_argument("--out", help="output folder (default: runs/CONFIG/PLANNER-stream)")
+    st.set_defaults(func=_cmd_stream)
 
     c = sub.add_parser("compare", help="run several planners on several configs (paper Table 5)")
     c.add_argument("configs", nargs="*", help="YAML configs (default: the paper's four)")

@@ -62,7 +62,7 @@ class PMKE(Planner):
         return super().tracker(model, metric if s.steering == "metric" else None)
 
     def _plan(self, model: ArmModel, path: TimedPath, q_init: np.ndarray) -> Motion:
-        state = _Predictor(self.settings, model, path)
+        state = Predictor(self.settings, model, path)
         motion = run_tracking(model, path, q_init, self.settings.dt, self.tracker(model), state.secondary,
                               self.deadline)
         motion.diagnostics = state.diagnostics()
@@ -80,7 +80,7 @@ class PaperPMKE(PMKE):
     Settings = PaperPMKESettings
 
 
-class _Predictor:
+class Predictor:
     """The running state of one PMKE plan: current spline, counters, timings."""
 
     def __init__(self, cfg: PMKESettings, robot: ArmModel, path: TimedPath) -> None:

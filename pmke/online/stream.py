@@ -1,0 +1,105 @@
+"""``pmke stream``: the controller against a run file's own path, at wall-clock pace or as fast as it can.
+
+The path's samples arrive ``lead`` s ahead of the tick that needs them (the window's horizon and the
+worker's lookahead: a path known that far ahead, as the paper assumes), one tick at a time. Each tick's
+latency is the time :meth:`~pmke.online.controller.Controller.step` took. With ``realtime`` the ticks keep
+the rate's wall-clock schedule and a tick's window is late past half a period; as fast as it can, no
+window is ever late (the tick waits) and the motion is batch PMKE's.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from pmke.api import as_config, judge, plan
+from pmke.config.runfile import Config
+from pmke.io.result import Result
+from pmke.online.controller import Controller
+
+SWITCH = 2e-4  # s: the interpreter's thread switch interval while streaming
+SPIN = 5e-4  # s: the end of a tick's wait spent spinning, for a punctual start (sleep wakes late by about this)
+
+
+@dataclass
+class StreamRun:
+    """A streamed run: its checked result, each tick's latency (s), the counts, and batch's energy."""
+
+    result: Result
+    latency: np.ndarray
+    counts: dict
+    batch_energy: float
+    realtime: bool
+    rate: float
+
+    def latency_summary(self) -> dict:
+        ms = self.latency * 1e3
+        return {"ticks": int(len(ms)), "rate_hz": self.rate, "realtime": self.realtime,
+                "p50_ms": float(np.percentile(ms, 50)), "p99_ms": float(np.percentile(ms, 99)),
+                "max_ms": float(ms.max()), "worst_tick": int(np.argmax(ms)), **self.counts,
+                "energy": self.result.kinetic_energy_integral, "batch_energy": self.batch_energy}
+
+    def report(self) -> str:
+        s = self.latency_summary()
+        pace = "wall-clock pace" if self.realtime else "as fast as it can"
+        return (f"streamed {s['ticks']} ticks at {s['rate_hz']:g} Hz ({pace}): "
+                f"tick latency p50 {s['p50_ms']:.3f} ms, p99 {s['p99_ms']:.3f} ms, max {s['max_ms']:.3f} ms "
+                f"(tick {s['worst_tick']}); late windows {s['late_windows']}, short {s['short_windows']}, "
+                f"starved ticks {s['starved_ticks']}\n"
+                f"kinetic energy {s['energy']:.6e} J s, batch {self.result.planner} {s['batch_energy']:.6e} "
+                f"({100 * (s['energy'] / s['batch_energy'] - 1):+.4f} %); status {self.result.status}")
+
+    def save(self, out: str | Path) -> Path:
+        folder = self.result.save(out)
+        (folder / "latency.json").write_text(json.dumps(self.latency_summary(), indent=1))
+        return folder
+
+
+def run_stream(config: Config | dict | str | Path, planner: str | None = None, realtime: bool = False,
+               rate: float | None = None) -> StreamRun:
+    """Stream the config's path through a :class:`Controller` (see the module docstring)."""
+    cfg = as_config(config)
+    ctrl = Controller(config, planner)
+    rate = rate or 1.0 / ctrl.dt
+    period = 1.0 / rate
+    t = np.arange(ctrl.n_steps + 1) * ctrl.dt
+    x = cfg.path.sample(t)[0]
+    s = ctrl.settings
+    lead = getattr(s, "horizon", 0) * getattr(s, "prediction_step", 0.0) + 0.2
+    latency, pushed = np.empty(ctrl.n_steps), 0
+    switch = sys.getswitchinterval()
+    sys.setswitchinterval(SWITCH)  # the worker hands the interpreter back within this, not Python's 5 ms
+    start = time.perf_counter()
+    try:
+        for i in range(ctrl.n_steps):
+            while pushed < len(t) and t[pushed] <= (i + 1) * ctrl.dt + lead:
+                ctrl.push(t[pushed], x[pushed])
+                pushed += 1
+            due = start + i * period
+            if realtime:
+                _wait_until(due)
+            began = time.perf_counter()
+            # the first tick waits for its window (the run starts once the first prediction is there)
+            ctrl.step(deadline=began + period / 2 if realtime and i else None)
+            latency[i] = time.perf_counter() - began
+        motion = ctrl.motion()
+    finally:
+        ctrl.close()
+        sys.setswitchinterval(switch)
+    result = judge(cfg, ctrl.name, motion, time.perf_counter() - start)
+    batch = plan(cfg, ctrl.name)
+    return StreamRun(result, latency, ctrl.counts(), batch.kinetic_energy_integral, realtime, rate)
+
+
+def _wait_until(due: float) -> None:
+    """Sleep until ``SPIN`` s before ``due``, then spin to it."""
+    left = due - time.perf_counter()
+    if left > SPIN:
+        time.sleep(left - SPIN)
+    while time.perf_counter() < due:
+        pass

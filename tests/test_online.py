@@ -1,0 +1,169 @@
+"""The streaming controller: the stream is batch planning when no window is late, on every local planner and
+on fixed and free bases; late windows, late samples and bursts are counted and stay valid; bad samples are
+refused in one line and the controller goes on. No verdict depends on the clock: a late window is made
+late by holding the worker, not by timing it."""
+
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+import pmke
+from pmke.online import Controller, StreamError
+from pmke.online.controller import _Worker
+
+from helpers import ARMS, PAPER, SPACE
+
+
+def _path(config):
+    cfg = pmke.load_config(config)
+    t = np.arange(cfg.path.steps(cfg.dt) + 1) * cfg.dt
+    return cfg, t, cfg.path.sample(t)[0]
+
+
+def _stream(ctrl: Controller, t, x, upto: float = np.inf) -> list:
+    for ti, xi in zip(t, x, strict=True):
+        if ti <= upto and ti > ctrl.path.until:
+            ctrl.push(ti, xi)
+    return [ctrl.step() for _ in range(ctrl.n_steps - ctrl.loop.i)]
+
+
+@pytest.mark.parametrize("config,planner", [
+    (PAPER / "sim1.yaml", "lsv"), (PAPER / "sim1.yaml", "wpinv"), (PAPER / "sim1.yaml", "pmke"),
+    (PAPER / "sim1.yaml", "pmke_paper"), (ARMS / "panda_line.yaml", "pmke"), (ARMS / "panda_line.yaml", "wpinv"),
+    (SPACE / "sim2_free.yaml", "pmke")])
+def test_the_stream_is_batch_planning_when_no_window_is_late(config, planner):
+    _, t, x = _path(config)
+    batch = pmke.plan(config, planner).motion
+    with Controller(config, planner) as ctrl:
+        commands = _stream(ctrl, t, x)
+        motion = ctrl.motion()
+    np.testing.assert_allclose(motion.q, batch.q, atol=1e-9, rtol=0)
+    assert ctrl.late == 0 and ctrl.starved == 0 and all(c.status in ("ok", "limit") for c in commands)
+    np.testing.assert_allclose([c.qd for c in commands], batch.qd[:-1], atol=1e-7, rtol=0)
+    assert motion.diagnostics["late_windows"] == 0
+
+
+def test_a_late_window_keeps_the_previous_spline_and_is_counted(monkeypatch):
+    """The worker held until the run's end: every window after the first is late (deadline passed), the
+    ticks go on with the spline they have, and the motion is valid and never a NaN."""
+    config = PAPER / "sim1.yaml"
+    cfg, t, x = _path(config)
+    hold, replay = threading.Event(), _Worker._replay
+
+    def held(self, i, *state):
+        if i > 0:
+            hold.wait(timeout=60)
+        return replay(self, i, *state)
+
+    monkeypatch.setattr(_Worker, "_replay", held)
+    with Controller(config, "pmke") as ctrl:
+        for ti, xi in zip(t, x, strict=True):
+            ctrl.push(ti, xi)
+        commands = [ctrl.step(deadline=None if ctrl.loop.i == 0 else -np.inf) for _ in range(ctrl.n_steps)]
+        hold.set()
+        motion = ctrl.motion()
+    batch = pmke.plan(config, "pmke")
+    assert ctrl.late == batch.motion.diagnostics["updates"] - 1 > 0  # every window but the first
+    result = pmke.api.judge(cfg, "pmke", motion, 0.0)
+    assert np.all(np.isfinite(motion.q)) and result.ok, result.status_reason
+    assert result.kinetic_energy_integral > batch.kinetic_energy_integral
+    assert len(commands) == ctrl.n_steps
+
+
+def test_samples_pushed_late_or_in_bursts_degrade_gracefully():
+    """Only the first 2 s pushed for the first 3 s of ticks: 100 ticks hold the last sample (degraded,
+    counted) and the windows are cut at 2 s (short, counted); then the rest arrives in bursts of 1 s.
+    Nothing is a NaN, every command is inside the joint limits."""
+    config = PAPER / "sim1.yaml"
+    cfg, t, x = _path(config)
+    with Controller(config, "pmke") as ctrl:
+        for ti, xi in zip(t, x, strict=True):
+            if ti <= 2.0:
+                ctrl.push(ti, xi)
+        early = [ctrl.step() for _ in range(300)]
+        for burst in np.arange(3.0, 11.0, 1.0):
+            for ti, xi in zip(t, x, strict=True):
+                if ctrl.path.until < ti <= burst:
+                    ctrl.push(ti, xi)
+            while ctrl.loop.i < min(ctrl.n_steps, int(round(burst / cfg.dt)) - 100):
+                ctrl.step()
+        while not ctrl.done:
+            ctrl.step()
+        motion = ctrl.motion()
+    assert ctrl.starved == 100 and sum(c.status == "degraded" for c in early) == 100
+    assert motion.diagnostics["short_windows"] > 0
+    assert np.all(np.isfinite(motion.q)) and np.all(np.isfinite(motion.qd))
+    assert np.all(motion.q >= cfg.robot.lower - 1e-9) and np.all(motion.q <= cfg.robot.upper + 1e-9)
+
+
+BAD = {
+    "a NaN": (0.5, [np.nan, 0.1], "finite numbers"),
+    "time going backwards": (0.0, [0.5, 0.1], "not after"),
+    "the wrong length": (0.5, [0.5, 0.1, 0.2], "2 numbers"),
+    "past the run's end": (11.0, [0.5, 0.1], "past the run's end"),
+    "not a number": ("soon", [0.5, 0.1], "finite number"),
+    "not numbers": (0.5, ["a", "b"], "list of numbers"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_a_bad_sample_is_refused_in_one_line_and_the_controller_goes_on(case):
+    config = PAPER / "sim1.yaml"
+    _, t, x = _path(config)
+    with Controller(config, "lsv") as ctrl:
+        ctrl.push(t[0], x[0])
+        ctrl.push(t[1], x[1])
+        when, value, needle = BAD[case]
+        with pytest.raises(StreamError, match=needle) as exc:
+            ctrl.push(when, value)
+        assert "\n" not in str(exc.value)
+        with pytest.raises(StreamError, match="only a pose task"):
+            ctrl.push(0.7, [0.4, 0.1], quat=[0, 0, 0, 1])
+        _stream(ctrl, t, x)
+        assert ctrl.done and np.all(np.isfinite(ctrl.motion().q))
+        with pytest.raises(StreamError, match="the run is over"):
+            ctrl.step()
+
+
+def test_a_step_before_any_sample_and_a_planner_that_does_not_stream_are_refused():
+    with Controller(PAPER / "sim1.yaml", "lsv") as ctrl, pytest.raises(StreamError, match="no path sample"):
+        ctrl.step()
+    with pytest.raises(pmke.ConfigError, match="does not stream"):
+        Controller(PAPER / "sim1.yaml", "global")
+
+
+def test_a_pose_task_takes_its_orientation_as_a_quaternion():
+    """UR5 along its pose line: the rotation pushed as a quaternion is the task's log3, the stream batch's."""
+    config = ARMS / "ur5_pose_line.yaml"
+    cfg, t, x = _path(config)
+    import pinocchio as pin
+
+    quats = [pin.Quaternion(pin.exp3(xi[3:])).coeffs() for xi in x]
+    with Controller(config, "lsv") as ctrl:
+        for ti, xi, qi in zip(t, x, quats, strict=True):
+            ctrl.push(ti, xi[:3], quat=qi)
+        _stream(ctrl, t, x)
+        motion = ctrl.motion()
+    np.testing.assert_allclose(motion.q, pmke.plan(config, "lsv").motion.q, atol=1e-9, rtol=0)
+
+
+def test_pmke_stream_writes_a_result_folder_with_its_latency(tmp_path, cli):
+    out = tmp_path / "st"
+    proc = cli("stream", str(PAPER / "sim1.yaml"), "--planner", "lsv", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    assert "tick latency p50" in proc.stdout and "late windows 0" in proc.stdout and "+0.0000 %" in proc.stdout
+    meta, arrays = pmke.load_result(out)
+    assert meta["status"] == "ok" and arrays["q"].shape[0] == 1001
+    import json
+
+    latency = json.loads((out / "latency.json").read_text())
+    assert latency["ticks"] == 1000 and latency["late_windows"] == 0 and latency["p99_ms"] >= latency["p50_ms"]
+
+
+def test_pmke_stream_refuses_a_planner_that_does_not_stream_in_one_line(tmp_path, cli, one_line_error):
+    one_line_error(cli("stream", str(PAPER / "sim1.yaml"), "--planner", "global", "--out", str(tmp_path / "o")),
+                   "does not stream")
+    assert not (tmp_path / "o").exists()
