@@ -23,14 +23,16 @@ from pmke.io.export import export, trajectory
 from pmke.io.result import Result, load_result
 from pmke.model.interface import ArmModel
 from pmke.model.robot import Robot, load_robot
+from pmke.online import Command, Controller, StreamError
 from pmke.planners import PLANNERS, GlobalSettings, LSVSettings, PMKESettings, make_planner
 from pmke.studies.bench import bench
 from pmke.studies.compare import format_table, run_compare
 
 __all__ = [
-    "COSTS", "PLANNERS", "ArmModel", "Config", "ConfigError", "Cost", "GlobalSettings", "LSVSettings",
+    "COSTS", "PLANNERS", "ArmModel", "Command", "Config", "ConfigError", "Controller", "Cost", "GlobalSettings",
+    "LSVSettings",
     "PMKESettings", "PathError", "PlannerError", "PmkeError", "Result", "ResultError", "Robot", "RobotError",
-    "SettingsError", "SweepError", "bench", "config_from_dict", "export", "format_table", "get_cost",
+    "SettingsError", "StreamError", "SweepError", "bench", "config_from_dict", "export", "format_table", "get_cost",
     "load_config", "load_result",
     "load_robot", "load_sweep", "make_planner", "plan", "run_compare", "run_file_schema", "run_sweep", "trajectory",
     "tune",

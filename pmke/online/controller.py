@@ -127,8 +127,6 @@ class Controller:
         if i >= self.n_steps:
             raise StreamError(f"the run is over: all {self.n_steps} steps of {self.cfg.path.duration} s are done")
         self._deadline = deadline
-        if self._worker is not None:
-            self._worker.launch_ahead(i)
         t_next = (i + 1) * self.dt
         degraded = self.path.until < t_next - SNAP
         if degraded:
@@ -142,6 +140,8 @@ class Controller:
         lo, hi = self.loop.tracker.lower, self.loop.tracker.upper
         at_limit = np.any(np.isclose(r.q, lo, atol=1e-9) | np.isclose(r.q, hi, atol=1e-9))
         status = "degraded" if degraded else "singular" if r.damped else "limit" if at_limit else "ok"
+        if self._worker is not None:  # after the step: the worker has the gap until the next tick to itself
+            self._worker.launch_ahead(self.loop.i)
         return Command(float(i + 1) * self.dt, q[i + 1].copy(), qd[i].copy(), qdd, status)
 
     def window_result(self, i: int):  # noqa: ANN201
