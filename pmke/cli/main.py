@@ -66,6 +66,22 @@ def _cmd_stream(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_serve(args: argparse.Namespace) -> None:
+    from pmke.config.runfile import load_config
+    from pmke.online.server import ControllerServer
+
+    load_config(args.config).settings(args.planner)  # a bad config or planner: one line, before listening
+    try:
+        server = ControllerServer(args.config, args.planner, args.port)
+    except OSError as exc:  # the port taken, or not one to have
+        raise ConfigError(f"--port: cannot listen on 127.0.0.1:{args.port}: {exc.strerror or exc}") from None
+    with server:
+        host, port = server.server_address[:2]
+        print(f"pmke: the controller of {args.config} listens on {host}:{port} (JSON lines; docs/online.md)",
+              flush=True)
+        server.serve_forever()
+
+
 def _cmd_compare(args: argparse.Namespace) -> None:
     from pmke.studies.compare import default_configs, format_table, planner_names, run_compare
     from pmke_viz.report import write_compare_artifacts
@@ -105,6 +121,16 @@ def _rate(text: str) -> float:
         raise argparse.ArgumentTypeError(f"expected a number of samples per second, got {text!r}") from None
     if not value > 0 or value == float("inf"):
         raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
+
+
+def _port(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a port number, got {text!r}") from None
+    if not 0 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"must be 0..65535, got {value}")
     return value
 
 
@@ -169,6 +195,12 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--rate", type=_rate, help="ticks per second of the pace (default: 1 / planner.dt)")
     st.add_argument("--out", help="output folder (default: runs/CONFIG/PLANNER-stream)")
     st.set_defaults(func=_cmd_stream)
+
+    sv = sub.add_parser("serve-controller", help="the streaming controller on 127.0.0.1 for another process")
+    sv.add_argument("config")
+    sv.add_argument("--port", type=_port, default=7700, help="TCP port on 127.0.0.1 (0: a free one; default 7700)")
+    sv.add_argument("--planner", help="lsv, wpinv, pmke or pmke_paper (default: the config's)")
+    sv.set_defaults(func=_cmd_serve)
 
     c = sub.add_parser("compare", help="run several planners on several configs (paper Table 5)")
     c.add_argument("configs", nargs="*", help="YAML configs (default: the paper's four)")
