@@ -167,3 +167,19 @@ def test_pmke_stream_refuses_a_planner_that_does_not_stream_in_one_line(tmp_path
     one_line_error(cli("stream", str(PAPER / "sim1.yaml"), "--planner", "global", "--out", str(tmp_path / "o")),
                    "does not stream")
     assert not (tmp_path / "o").exists()
+
+
+def test_a_model_and_typed_settings_stream_as_the_lower_api_plans():
+    """No config: the Panda loaded by name, its start, T and PMKESettings; the stream is the planner's plan."""
+    cfg = pmke.load_config(ARMS / "panda_line.yaml")
+    settings = pmke.PMKESettings(dt=cfg.dt)
+    batch = pmke.make_planner("pmke", settings).plan(cfg.robot, cfg.path, cfg.q_init)
+    t = np.arange(cfg.path.steps(cfg.dt) + 1) * cfg.dt
+    with Controller(model=cfg.robot, q_init=cfg.q_init, duration=cfg.path.duration, settings=settings) as ctrl:
+        _stream(ctrl, t, cfg.path.sample(t)[0])
+        motion = ctrl.motion()
+    np.testing.assert_allclose(motion.q, batch.q, atol=1e-9, rtol=0)
+    with pytest.raises(pmke.ConfigError, match="whole multiple"):
+        Controller(model=cfg.robot, q_init=cfg.q_init, duration=10.005, settings=settings)
+    with pytest.raises(pmke.ConfigError, match="give a config, or a model"):
+        Controller(model=cfg.robot)

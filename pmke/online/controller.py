@@ -31,12 +31,14 @@ import numpy as np
 
 from pmke.api import as_config
 from pmke.config.runfile import Config
-from pmke.exceptions import ConfigError
+from pmke.exceptions import ConfigError, SettingsError
+from pmke.model.interface import ArmModel
 from pmke.online.pushed import SNAP, PushedPath, StreamError
-from pmke.planners import make_planner
+from pmke.planners import PLANNERS, TrackerSettings, make_planner
 from pmke.planners.base import TrackingLoop
 from pmke.planners.motion import Motion
 from pmke.planners.predictive.planner import PMKE, Predictor
+from pmke.planners.settings import whole_multiple
 
 STREAMED = ("lsv", "wpinv", "pmke", "pmke_paper")
 
@@ -50,6 +52,11 @@ class Command:
     qd: np.ndarray
     qdd: np.ndarray
     status: str  # ok | degraded (a target held, not pushed yet) | singular (a damped step) | limit (a joint at one)
+
+
+def _streams(name: str) -> None:
+    if name not in STREAMED:
+        raise ConfigError(f"planner: {name!r} does not stream; a controller runs {', '.join(STREAMED)}")
 
 
 class _StreamPredictor(Predictor):
@@ -84,35 +91,50 @@ class Controller:
     """A streaming controller (see the module docstring).
 
     Args:
-        config: a run file's path or a mapping like one (the arm, the start, the run's duration T and the
-            settings; its path is not used: samples come by :meth:`push`); a loaded :class:`Config` too,
-            then the windows are solved in the tick (``background`` needs a second copy of the arm).
-        planner: ``lsv``, ``wpinv``, ``pmke`` or ``pmke_paper`` (default: the config's).
-        background: solve PMKE's windows off the tick, in a worker thread (default True).
+        config: a run file's path, a mapping like one or a loaded :class:`Config` (the arm, the start, the
+            run's duration T and the settings; its path is not used: samples come by :meth:`push`).
+        planner: ``lsv``, ``wpinv``, ``pmke`` or ``pmke_paper`` (default: the config's, or the settings').
+        model, q_init, duration, settings: instead of a config, as the lower API takes them: any loaded arm
+            (:func:`pmke.load_robot`, fixed or free base), its start (rad), T (s) and typed settings
+            (:class:`pmke.PMKESettings` and the others; their ``dt`` is the tick's step).
+        background: solve PMKE's windows off the tick, in a worker thread on a copy of the arm (default True).
         lookahead: how far ahead of an update tick its window starts, s (default 0.1).
     """
 
-    def __init__(self, config: Config | dict | str | Path, planner: str | None = None, *, background: bool = True,
-                 lookahead: float = 0.1) -> None:
-        cfg = as_config(config)
-        name = planner or cfg.planner
-        if name not in STREAMED:
-            raise ConfigError(f"planner: {name!r} does not stream; a controller runs {', '.join(STREAMED)}")
-        self.cfg, self.name, self.dt = cfg, name, cfg.dt
-        self.settings = cfg.settings(name)
-        self.n_steps = cfg.path.steps(self.dt)
-        self.path = PushedPath(cfg.path.duration, cfg.robot.m)
-        self.planner = make_planner(name, self.settings)
+    def __init__(self, config: Config | dict | str | Path | None = None, planner: str | None = None, *,
+                 model: ArmModel | None = None, q_init: np.ndarray | None = None, duration: float | None = None,
+                 settings: TrackerSettings | None = None, background: bool = True, lookahead: float = 0.1) -> None:
+        if config is not None:
+            cfg = as_config(config)
+            name = planner or cfg.planner
+            _streams(name)
+            robot, q0, T, settings = cfg.robot, cfg.q_init, cfg.path.duration, cfg.settings(name)
+        else:
+            if model is None or q_init is None or duration is None or settings is None:
+                raise ConfigError("Controller: give a config, or a model with q_init, duration and settings")
+            name = planner or next((n for n, c in PLANNERS.items() if type(settings) is c.Settings), "")
+            _streams(name)
+            robot, q0, T = model, np.asarray(q_init, float), float(duration)
+            try:
+                settings.check_duration(T)
+            except SettingsError as exc:
+                raise ConfigError(f"settings.{exc.field}: {exc.reason}") from None
+        self.name, self.settings, self.robot, self.q_init, self.dt = name, settings, robot, q0, settings.dt
+        self.n_steps = whole_multiple(T, self.dt)
+        if self.n_steps is None:
+            raise ConfigError(f"duration: {T} s is not a whole multiple of the step dt = {self.dt} s")
+        self.duration = T
+        self.path = PushedPath(T, robot.m)
+        self.planner = make_planner(name, settings)
         self.starved, self.late = 0, 0
         self.predictor = None
         if isinstance(self.planner, PMKE):
-            self.predictor = _StreamPredictor(self.settings, cfg.robot, self.path, None)
+            self.predictor = _StreamPredictor(settings, robot, self.path, None)
         secondary = self.predictor.secondary if self.predictor else None
-        self.loop = TrackingLoop(cfg.robot, cfg.q_init, self.dt, self.planner.tracker(cfg.robot), self.n_steps,
-                                 secondary)
+        self.loop = TrackingLoop(robot, q0, self.dt, self.planner.tracker(robot), self.n_steps, secondary)
         self._worker = None
-        if background and self.predictor is not None and not isinstance(config, Config):
-            self._worker = _Worker(self, as_config(config), max(1, int(round(lookahead / self.dt))))
+        if background and self.predictor is not None:
+            self._worker = _Worker(self, copy.deepcopy(robot), max(1, int(round(lookahead / self.dt))))
             self.predictor.owner, self.predictor.solve_here = self, False
 
     # ---- the tick -------------------------------------------------------
@@ -125,7 +147,7 @@ class Controller:
         ready is late; None waits for it (a run as fast as it can)."""
         i = self.loop.i
         if i >= self.n_steps:
-            raise StreamError(f"the run is over: all {self.n_steps} steps of {self.cfg.path.duration} s are done")
+            raise StreamError(f"the run is over: all {self.n_steps} steps of {self.duration} s are done")
         self._deadline = deadline
         t_next = (i + 1) * self.dt
         degraded = self.path.until < t_next - SNAP
@@ -188,9 +210,9 @@ class Controller:
 class _Worker:
     """The window worker: replays the ticks up to an update tick on its own arm and solves its window."""
 
-    def __init__(self, owner: Controller, cfg: Config, ahead: int) -> None:
-        self.owner, self.cfg, self.ahead = owner, cfg, ahead
-        self.tracker = owner.planner.tracker(cfg.robot)
+    def __init__(self, owner: Controller, robot: ArmModel, ahead: int) -> None:
+        self.owner, self.robot, self.ahead = owner, robot, ahead  # its own arm: Pinocchio's data is not shared
+        self.tracker = owner.planner.tracker(robot)
         self.every = owner.predictor.every
         self.jobs: queue.Queue = queue.Queue()
         self.results: dict[int, tuple[threading.Event, list]] = {}
@@ -243,13 +265,13 @@ class _Worker:
 
     def _replay(self, i: int, j: int, q: np.ndarray, qd: np.ndarray, model, pred: Predictor,  # noqa: ANN001
                 cached: np.ndarray) -> Predictor:
-        owner, robot = self.owner, self.cfg.robot
+        owner, robot = self.owner, self.robot
         pred.pred, pred.solve_here, pred.times_ms, pred.messages = cached, True, list(pred.times_ms), \
             list(pred.messages)
-        loop = TrackingLoop(robot, owner.cfg.q_init, owner.dt, self.tracker, owner.n_steps, pred.secondary)
+        loop = TrackingLoop(robot, owner.q_init, owner.dt, self.tracker, owner.n_steps, pred.secondary)
         loop.q[: j + 1], loop.qd[:j], loop.i = q, qd, j
         if loop.floating:  # the worker's own arm, anchored where the tick's is
-            loop.model = robot.free_base.at_start(owner.cfg.q_init).moved(model.q_anchor, model.b_anchor)
+            loop.model = robot.free_base.at_start(owner.q_init).moved(model.q_anchor, model.b_anchor)
             loop.tracker = self.tracker.on(loop.model)
         for k in range(j, i):
             loop.step(owner.path.sample((k + 1) * owner.dt)[0][0])
