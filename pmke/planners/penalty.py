@@ -169,7 +169,7 @@ class ClearancePenalty:
 EFFORT_MARGIN = 1e-2  # the effort penalty starts this fraction inside each joint's limit
 
 
-class _EffortExcess(TorqueCost):
+class EffortExcess(TorqueCost):
     """``l = sum_j e_j^2``, ``e_j = sign(tau_j) max(|tau_j| / effort_j - (1 - EFFORT_MARGIN), 0)``: how far each
     torque goes past its margin, as a fraction of its joint's limit. A rate of the torques, so the sample
     terms of :mod:`pmke.costs.dynamic` give its integral's exact gradient and Gauss-Newton blocks."""
@@ -203,7 +203,7 @@ class EffortPenalty:
     """The joints' effort limits of the whole-path problem, as the other limits: an exterior penalty
     ``w/2 sum_i hb_i sum_j e_ij^2`` on the torques of the motion's own accelerations
     (:func:`pmke.costs.dynamic.sample_motion`, the torques the verdict checks; on a free base the base
-    unforced), ``e_ij`` the excess of :class:`_EffortExcess` at sample i, ``hb_i`` its step (s).
+    unforced), ``e_ij`` the excess of :class:`EffortExcess` at sample i, ``hb_i`` its step (s).
 
     ``weight`` w in cost unit per s. None of it is computed past one RNEA pass while every torque is
     inside its margin, which is where a motion on an arm with spare torque stays.
@@ -211,7 +211,7 @@ class EffortPenalty:
 
     def __init__(self, model, dts: np.ndarray) -> None:  # noqa: ANN001
         self.model, self.dts = model, np.asarray(dts, float)
-        self.rate = _EffortExcess(model.effort_limit)
+        self.rate = EffortExcess(model.effort_limit)
         self.weight = 0.0
 
     def _torques(self, Q: np.ndarray) -> np.ndarray:
