@@ -32,8 +32,8 @@ def _stream(ctrl: Controller, t, x, upto: float = np.inf) -> list:
 
 @pytest.mark.parametrize("config,planner", [
     (PAPER / "sim1.yaml", "lsv"), (PAPER / "sim1.yaml", "wpinv"), (PAPER / "sim1.yaml", "pmke"),
-    (PAPER / "sim1.yaml", "pmke_paper"), (ARMS / "panda_line.yaml", "pmke"), (ARMS / "panda_line.yaml", "wpinv"),
-    (SPACE / "sim2_free.yaml", "pmke")])
+    (PAPER / "sim1.yaml", "pmke_paper"), (ARMS / "panda_line.yaml", "lsv"), (ARMS / "panda_line.yaml", "wpinv"),
+    (ARMS / "panda_line.yaml", "pmke"), (ARMS / "panda_line.yaml", "pmke_paper"), (SPACE / "sim2_free.yaml", "pmke")])
 def test_the_stream_is_batch_planning_when_no_window_is_late(config, planner):
     _, t, x = _path(config)
     batch = pmke.plan(config, planner).motion
