@@ -80,3 +80,26 @@ def test_a_sum_of_a_torque_cost_or_a_bad_weight_is_refused(bad):
     with pytest.raises(UnknownCost):
         bad()
     assert COSTS["torque"].as_metric() is None and COSTS["electrical"].as_metric() is None
+
+
+def test_a_cost_instance_holds_its_own_weights_and_motors(arm):
+    """Torque(weights=...) and Electrical(motors=...) give the integrals the registered costs give on a model
+    that carries the same parameters, and leave the model alone."""
+    from pmke.costs import Electrical, Torque
+    from pmke.model.motors import motors_from_section
+
+    Q, dts = _samples(arm), np.full(5, 0.1)
+    w = np.array([1.0, 4.0, 0.5])
+    motors = motors_from_section({"torque_constant": 0.2, "gear_ratio": [50.0, 80.0, 100.0]},
+                                 [j.name for j in arm.joints])
+    own = (Torque(weights=w).path_integral(arm, Q, dts), Electrical(motors=motors).path_integral(arm, Q, dts))
+    kept = arm.torque_weights, arm.motors
+    try:
+        arm.torque_weights, arm.motors = w, motors
+        carried = (COSTS["torque"].path_integral(arm, Q, dts), COSTS["electrical"].path_integral(arm, Q, dts))
+    finally:
+        arm.torque_weights, arm.motors = kept
+    assert own == pytest.approx(carried, rel=1e-12)
+    assert own[0] != pytest.approx(COSTS["torque"].path_integral(arm, Q, dts), rel=1e-3)  # the weights matter
+    with pytest.raises(pmke.ConfigError, match="2 values for the 3 joints"):
+        Torque(weights=[1.0, 2.0]).path_integral(arm, Q, dts)

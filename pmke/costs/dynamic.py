@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pmke.costs.base import Cost, PathTerms, register
+from pmke.exceptions import ConfigError
 from pmke.model.interface import ArmModel
 from pmke.model.motors import FRICTION_SPEED, POWER_SMOOTHING, Motors, assumed_motors
 
@@ -94,21 +95,31 @@ def torque_weights(model: ArmModel) -> np.ndarray:
 
 @register
 class Torque(TorqueCost):
-    """``tau^T W tau`` (N^2 m^2), W diagonal; integral N^2 m^2 s: the torque norm integral."""
+    """``tau^T W tau`` (N^2 m^2), W diagonal; integral N^2 m^2 s: the torque norm integral.
+
+    ``weights``: W's diagonal (n,) held by this cost; None (the registered ``torque``): the model's
+    ``torque_weights`` (config ``robot.torque_weights``), else ones.
+    """
 
     name = "torque"
     unit = "N^2 m^2 s"
     rate_unit = "N^2 m^2"
 
+    def __init__(self, weights: np.ndarray | None = None) -> None:
+        self.weights = None if weights is None else np.asarray(weights, float)
+
+    def _w(self, model: ArmModel) -> np.ndarray:
+        return torque_weights(model) if self.weights is None else _per_joint("weights", self.weights, model)
+
     def torque_weight(self, model: ArmModel) -> np.ndarray:
-        return 2.0 * torque_weights(model)
+        return 2.0 * self._w(model)
 
     def torque_rate(self, model: ArmModel, tau: np.ndarray, v: np.ndarray, exact: bool = True) -> np.ndarray:
-        return np.einsum("kj,j,kj->k", tau, torque_weights(model), tau)
+        return np.einsum("kj,j,kj->k", tau, self._w(model), tau)
 
     def torque_derivatives(self, model: ArmModel, tau: np.ndarray, v: np.ndarray) -> TorqueRateDerivatives:
         K, n = tau.shape
-        w = torque_weights(model)
+        w = self._w(model)
         zero = np.zeros((K, n, n))
         return TorqueRateDerivatives(self.torque_rate(model, tau, v), 2.0 * w * tau, np.zeros((K, n)),
                                      np.broadcast_to(np.diag(2.0 * w), (K, n, n)), zero, zero)
@@ -220,6 +231,12 @@ def _motors(model: ArmModel) -> Motors:
     return assumed_motors(model.nv) if m is None else m
 
 
+def _per_joint(name: str, values: np.ndarray, model: ArmModel) -> np.ndarray:
+    if values.shape != (model.nv,):
+        raise ConfigError(f"{name}: {values.size} values for the {model.nv} joints of {model.name}")
+    return values
+
+
 @register
 class Electrical(TorqueCost):
     """The motors' electrical power (W), integral J: copper losses and mechanical power (:mod:`pmke.model.motors`).
@@ -233,23 +250,34 @@ class Electrical(TorqueCost):
     unit = "J"
     rate_unit = "W"
 
+    def __init__(self, motors: Motors | None = None) -> None:
+        """``motors``: the parameters held by this cost; None (the registered ``electrical``): the model's
+        (config ``motors:``), else the assumed ones."""
+        self.motors = motors
+
+    def _m(self, model: ArmModel) -> Motors:
+        if self.motors is None:
+            return _motors(model)
+        _per_joint("motors", np.asarray(self.motors.copper), model)
+        return self.motors
+
     def torque_weight(self, model: ArmModel) -> np.ndarray:
-        return 2.0 * _motors(model).copper
+        return 2.0 * self._m(model).copper
 
     def torque_rate(self, model: ArmModel, tau: np.ndarray, v: np.ndarray, exact: bool = True) -> np.ndarray:
         if not exact:
-            return self._smooth(_motors(model), tau, v)[0]
+            return self._smooth(self._m(model), tau, v)[0]
         return np.sum(self.joint_power(model, tau, v), axis=1)
 
     def joint_power(self, model: ArmModel, tau: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Each joint's exact electrical power (K, n), W: ``r_j u_j^2 + u_j v_j`` (or its positive part)."""
-        m = _motors(model)
+        m = self._m(model)
         u = tau + m.viscous * v + m.coulomb * np.sign(v)
         x = u * v
         return m.copper * u**2 + (x if m.regeneration else np.maximum(x, 0.0))
 
     def torque_derivatives(self, model: ArmModel, tau: np.ndarray, v: np.ndarray) -> TorqueRateDerivatives:
-        value, (lt, lv, ltt, ltv, lvv) = self._smooth(_motors(model), tau, v, derivatives=True)
+        value, (lt, lv, ltt, ltv, lvv) = self._smooth(self._m(model), tau, v, derivatives=True)
         diag = lambda d: d[:, :, None] * np.eye(d.shape[1])  # noqa: E731
         return TorqueRateDerivatives(value, lt, lv, diag(ltt), diag(ltv), diag(lvv))
 

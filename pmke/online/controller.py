@@ -127,6 +127,7 @@ class Controller:
         self.path = PushedPath(T, robot.m)
         self.planner = make_planner(name, settings)
         self.starved, self.late = 0, 0
+        self._deadline: float | None = None  # the current tick's (step's argument)
         self.predictor = None
         if isinstance(self.planner, PMKE):
             self.predictor = _StreamPredictor(settings, robot, self.path, None)
