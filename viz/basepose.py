@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from pmke.model.floating import attitude, body_centre, xyz_quaternion
+from pmke.model.base_pose import attitude, body_centre, xyz_quaternion
 from pmke_viz.runs import Run
 from pmke_viz.scene import ee_positions, skeleton
 
@@ -25,7 +25,7 @@ def base_transforms(run: Run) -> np.ndarray | None:
 
 
 def base_attitude(run: Run) -> np.ndarray | None:
-    """The base's rotation from its start, rad, at every sample (:func:`pmke.model.floating.attitude`), or None."""
+    """The base's rotation from its start, rad, at every sample (:func:`pmke.model.base_pose.attitude`), or None."""
     base = run.arrays.get("base")
     return None if base is None else attitude(base)
 

@@ -25,7 +25,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
 
-from pmke.model.floating import angular_rate
+from pmke.model.base_pose import angular_rate
 from pmke_viz.basepose import base_attitude, base_outline, world_ee, world_skeleton
 from pmke_viz.costplots import cost_figures
 from pmke_viz.files import staged

@@ -25,7 +25,8 @@ import numpy as np
 import pinocchio as pin
 
 from pmke.evaluate.validate import accelerations
-from pmke.model.floating import FloatingArm, angular_rate, attitude, mounted
+from pmke.model.base_pose import angular_rate, attitude
+from pmke.model.floating import FloatingArm, mounted
 from pmke.model.interface import ArmModel
 from pmke.planners.motion import Motion
 

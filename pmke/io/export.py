@@ -39,7 +39,7 @@ from scipy.spatial.transform import Rotation, Slerp
 from pmke.evaluate.validate import step_accelerations
 from pmke.exceptions import ResultError, expect_path
 from pmke.io.result import load_result
-from pmke.model.floating import xyz_quaternion
+from pmke.model.base_pose import xyz_quaternion
 from pmke.model.robot import load_robot
 
 FORMATS = ("csv", "json")

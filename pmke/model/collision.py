@@ -273,7 +273,7 @@ def arm_geometry(urdf: str, package_dirs: tuple[str, ...], locked_joints: tuple[
 def base_body(size: tuple[float, float, float], centre: np.ndarray, frame: int, base: pin.Model
               ) -> pin.GeometryModel:
     """A free base's body as collision geometry: the box of ``robot.base.size`` at ``centre`` (base frame, m;
-    :func:`pmke.model.floating.body_centre`), on the base's ``frame`` of the root model ``base``."""
+    :func:`pmke.model.base_pose.body_centre`), on the base's ``frame`` of the root model ``base``."""
     geom = pin.GeometryModel()
     joint = base.frames[frame].parentJoint
     geom.addGeometryObject(pin.GeometryObject("base_body", joint, frame, pin.SE3(np.eye(3), np.asarray(centre, float)),
