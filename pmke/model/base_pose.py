@@ -1,18 +1,10 @@
 """Base poses: Pinocchio's planar (x, y, cos, sin) and free-flyer (x, y, z, quaternion x, y, z, w)
-configurations as placements, quaternions and attitudes; where the base's box sits. Units: m, rad."""
+configurations as quaternions and attitudes; where the base's box sits. Units: m, rad."""
 
 from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
-
-
-def placement_of(b: np.ndarray) -> pin.SE3:
-    """A base pose (planar x, y, cos, sin; or free-flyer x, y, z and quaternion x, y, z, w) as a placement."""
-    if len(b) == 4:
-        c, s = b[2], b[3]
-        return pin.SE3(np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]), np.array([b[0], b[1], 0.0]))
-    return pin.SE3(pin.Quaternion(b[3:7]).toRotationMatrix(), np.asarray(b[:3], float))
 
 
 def body_centre(kind: str, com: np.ndarray, size: tuple[float, float, float]) -> np.ndarray:

@@ -39,11 +39,10 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from pmke.model.base_pose import body_centre, placement_of
+from pmke.model.base_pose import body_centre
 from pmke.model.robot import Robot, frame_id_of, frame_jacobian, frame_points, symmetric
 
 SEGMENT_QUADRATURE = np.polynomial.legendre.leggauss(3)  # nodes and weights on [-1, 1] of a segment's twist
-_FD = 1e-6  # rad: finite-difference step of d(H* a)/dq and of the base along a segment
 SHORT = 1e-3  # rad: within this of the anchor, kinematics' Jacobian is J* (see FloatingArm.kinematics)
 
 
@@ -239,14 +238,6 @@ class FloatingArm(Robot):
     def _near_anchor(self, q: np.ndarray) -> bool:
         """Whether ``q`` is within SHORT of the anchor (or :meth:`approximate` is on): G(q) serves there."""
         return not self._exact_far or np.max(np.abs(np.asarray(q, float) - self.q_anchor)) <= SHORT
-
-    def base_step(self, b0: np.ndarray, b1: np.ndarray) -> np.ndarray:
-        """``pin.difference`` of two base poses (the twist, own frame of ``b0``), through ``pin.log6`` of the
-        relative placement: a planar pose's difference in Pinocchio reads no rotation off two poses 1e-8 rad
-        apart, and a finite difference of the base needs that angle."""
-        rel = placement_of(b0).actInv(placement_of(b1))
-        v = pin.log6(rel).vector
-        return v[[0, 1, 5]] if self.base_spec.kind == "planar" else v
 
     def joint_positions(self, q: np.ndarray) -> np.ndarray:
         """Positions of the base, every joint origin and the end effector (inertial frame), m."""
