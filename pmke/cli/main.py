@@ -148,6 +148,7 @@ def _cmd_schema(args: argparse.Namespace) -> None:
     import json
 
     from pmke.config.schema import run_file_schema
+    from pmke.io.staging import write_text_atomic
 
     text = json.dumps(run_file_schema(), indent=2) + "\n"
     if args.out is None:
@@ -156,10 +157,7 @@ def _cmd_schema(args: argparse.Namespace) -> None:
     out = Path(args.out)
     if not out.parent.is_dir():
         raise ConfigError(f"--out: the folder {out.parent} does not exist")
-    staged = out.with_name(f".{out.name}.partial")
-    staged.write_text(text)
-    staged.replace(out)  # whole or not at all
-    print(f"wrote {out}")
+    print(f"wrote {write_text_atomic(out, text)}")  # whole or not at all
 
 
 def _cmd_inspect(args: argparse.Namespace) -> None:

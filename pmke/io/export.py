@@ -29,7 +29,6 @@ slerp between the planner's samples (10 ms apart by default).
 from __future__ import annotations
 
 import json
-import os
 from pathlib import Path
 
 import numpy as np
@@ -39,6 +38,7 @@ from scipy.spatial.transform import Rotation, Slerp
 from pmke.evaluate.validate import step_accelerations
 from pmke.exceptions import ResultError, expect_path
 from pmke.io.result import load_result
+from pmke.io.staging import write_text_atomic
 from pmke.model.base_pose import xyz_quaternion
 from pmke.model.robot import load_robot
 
@@ -140,7 +140,4 @@ def export(run_dir: str | Path, fmt: str = "csv", out: str | Path | None = None,
             columns.append(traj["base"])
         rows = np.column_stack(columns)
         text = ",".join(header) + "\n" + "\n".join(",".join(repr(float(v)) for v in r) for r in rows) + "\n"
-    tmp = target.with_name(f".{target.name}.tmp")
-    tmp.write_text(text)
-    os.replace(tmp, target)  # whole or not at all
-    return target
+    return write_text_atomic(target, text)  # whole or not at all
