@@ -56,7 +56,7 @@ def _cmd_stream(args: argparse.Namespace) -> int:
     config.settings(name)  # an unknown planner, or settings that cannot hold, before any work
     out = Path(args.out) if args.out else Path("runs") / config.name / f"{name}-stream"
     check_destination(out)
-    run = run_stream(args.config, name, realtime=args.realtime, rate=args.rate)
+    run = run_stream(config, name, realtime=args.realtime, rate=args.rate)
     run.save(out)
     print(run.report())
     print(f"wrote {out}/result.json, {out}/motion.npz and {out}/latency.json")
@@ -70,9 +70,10 @@ def _cmd_serve(args: argparse.Namespace) -> None:
     from pmke.config.runfile import load_config
     from pmke.online.server import ControllerServer
 
-    load_config(args.config).settings(args.planner)  # a bad config or planner: one line, before listening
+    config = load_config(args.config)
+    config.settings(args.planner)  # a bad config or planner: one line, before listening
     try:
-        server = ControllerServer(args.config, args.planner, args.port)
+        server = ControllerServer(config, args.planner, args.port)
     except OSError as exc:  # the port taken, or not one to have
         raise ConfigError(f"--port: cannot listen on 127.0.0.1:{args.port}: {exc.strerror or exc}") from None
     with server:

@@ -15,6 +15,8 @@ import socketserver
 from pathlib import Path
 from typing import Any
 
+from pmke.api import as_config
+from pmke.config.runfile import Config
 from pmke.exceptions import PmkeError
 from pmke.online.controller import Controller
 
@@ -92,7 +94,9 @@ class ControllerServer(socketserver.TCPServer):
 
     allow_reuse_address = True
 
-    def __init__(self, config: str | Path | dict, planner: str | None, port: int) -> None:
-        Controller(config, planner, background=False)  # a bad config fails here, once, before listening
-        self.config, self.planner = config, planner
+    def __init__(self, config: Config | str | Path | dict, planner: str | None, port: int) -> None:
+        # loaded once; the sessions run one after another on it (a free base's model is never moved by a run)
+        self.config, self.planner = as_config(config), planner
+        Controller(self.config, planner, background=False)  # a planner that does not stream fails here
+
         super().__init__(("127.0.0.1", port), _Session)

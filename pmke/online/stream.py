@@ -9,7 +9,6 @@ window is ever late (the tick waits) and the motion is batch PMKE's.
 
 from __future__ import annotations
 
-import json
 import sys
 import time
 from dataclasses import dataclass
@@ -19,7 +18,7 @@ import numpy as np
 
 from pmke.api import as_config, judge, plan
 from pmke.config.runfile import Config
-from pmke.io.result import Result
+from pmke.io.result import Result, write_folder
 from pmke.online.controller import Controller
 
 SWITCH = 2e-4  # s: the interpreter's thread switch interval while streaming
@@ -55,16 +54,17 @@ class StreamRun:
                 f"({100 * (s['energy'] / s['batch_energy'] - 1):+.4f} %); status {self.result.status}")
 
     def save(self, out: str | Path) -> Path:
-        folder = self.result.save(out)
-        (folder / "latency.json").write_text(json.dumps(self.latency_summary(), indent=1))
-        return folder
+        """The result folder with ``latency.json`` beside ``result.json``, written whole or not at all."""
+        r = self.result
+        return write_folder(out, {"result.json": r.to_json(), "latency.json": self.latency_summary()},
+                            {"motion.npz": r.arrays()})
 
 
 def run_stream(config: Config | dict | str | Path, planner: str | None = None, realtime: bool = False,
                rate: float | None = None) -> StreamRun:
     """Stream the config's path through a :class:`Controller` (see the module docstring)."""
-    cfg = as_config(config)
-    ctrl = Controller(config, planner)
+    cfg = as_config(config)  # loaded once: the controller and batch planning share it
+    ctrl = Controller(cfg, planner)
     rate = rate or 1.0 / ctrl.dt
     period = 1.0 / rate
     t = np.arange(ctrl.n_steps + 1) * ctrl.dt
