@@ -158,11 +158,18 @@ def sample_integral(cost: TorqueCost, model: ArmModel, Q: np.ndarray, dts: np.nd
     return float(np.sum(sample_rates(cost, model, Q, dts, exact, **ends)[1]))
 
 
+def sample_torques(model: ArmModel, Q: np.ndarray, dts: np.ndarray, **ends
+                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The torques (N+1, n) of the motion's own speeds and accelerations (:func:`sample_motion`), N m or N,
+    with those speeds V and the samples' weights hb: what the torque costs and the effort limits read."""
+    V, A, hb = sample_motion(model, Q, dts, **ends)
+    return np.array([model.torques(q, v, a) for q, v, a in zip(Q, V, A, strict=True)]), V, hb
+
+
 def sample_rates(cost: TorqueCost, model: ArmModel, Q: np.ndarray, dts: np.ndarray,
                  exact: bool = True, **ends) -> tuple[np.ndarray, np.ndarray]:
     """The rate ``l_i`` at every sample (N+1,) and its weighted terms ``hb_i l_i``."""
-    V, A, hb = sample_motion(model, Q, dts, **ends)
-    tau = np.array([model.torques(q, v, a) for q, v, a in zip(Q, V, A, strict=True)])
+    tau, V, hb = sample_torques(model, Q, dts, **ends)
     rate = cost.torque_rate(model, tau, V, exact)
     return rate, hb * rate
 

@@ -14,15 +14,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from pmke.costs.dynamic import sample_motion
+from pmke.costs.dynamic import sample_torques
 from pmke.model.interface import ArmModel
 from pmke.planners.motion import Motion
 
 
 def joint_torques(model: ArmModel, motion: Motion) -> np.ndarray:
     """The joint torques at every sample (N+1, n), N m or N."""
-    V, A, _ = sample_motion(model, motion.q, np.diff(motion.t))
-    return np.array([model.torques(q, v, a) for q, v, a in zip(motion.q, V, A, strict=True)])
+    return sample_torques(model, motion.q, np.diff(motion.t))[0]
 
 
 def peak_torque(model: ArmModel, motion: Motion) -> dict:

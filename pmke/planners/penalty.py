@@ -25,7 +25,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from pmke.costs.dynamic import TorqueCost, TorqueRateDerivatives, sample_integral, sample_motion, sample_terms
+from pmke.costs.dynamic import TorqueCost, TorqueRateDerivatives, sample_terms, sample_torques
 from pmke.model.collision import near_gradients
 
 MARGIN = 1e-3
@@ -213,27 +213,32 @@ class EffortPenalty:
         self.model, self.dts = model, np.asarray(dts, float)
         self.rate = EffortExcess(model.effort_limit)
         self.weight = 0.0
+        self._last: tuple[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] | None = None
 
-    def _torques(self, Q: np.ndarray) -> np.ndarray:
-        V, A, _ = sample_motion(self.model, Q, self.dts)
-        return np.array([self.model.torques(q, v, a) for q, v, a in zip(Q, V, A, strict=True)])
+    def _torques(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:func:`~pmke.costs.dynamic.sample_torques` of Q; the last Q's kept, since a trial's value, the next
+        iteration's terms and the polish's violation all read the same motion."""
+        key = Q.tobytes()
+        if self._last is None or self._last[0] != key:
+            self._last = (key, sample_torques(self.model, Q, self.dts))
+        return self._last[1]
 
     def value(self, Q: np.ndarray) -> float:
         """P(Q), cost unit: zero while every torque is inside its margin."""
-        tau = self._torques(Q)
+        tau, V, hb = self._torques(Q)
         if not np.any(self.rate.excess(tau)):
             return 0.0
-        return 0.5 * self.weight * sample_integral(self.rate, self.model, Q, self.dts)
+        return 0.5 * self.weight * float(np.sum(hb * self.rate.torque_rate(self.model, tau, V)))
 
     def violation(self, Q: np.ndarray) -> float:
         """The largest ``|tau_ij| / effort_j - 1`` over the samples (0 inside every limit)."""
         with np.errstate(invalid="ignore"):
-            ratio = np.abs(self._torques(Q)) / self.rate.limit
+            ratio = np.abs(self._torques(Q)[0]) / self.rate.limit
         return float(max(0.0, np.nanmax(ratio) - 1.0))
 
     def add_terms(self, Q: np.ndarray, g: np.ndarray, Hd: np.ndarray, B: np.ndarray, B2: np.ndarray) -> None:
         """Add the penalty's gradient and Gauss-Newton blocks (diagonal, B_k, B2_k as LimitPenalty's) in place."""
-        if not np.any(self.rate.excess(self._torques(Q))):
+        if not np.any(self.rate.excess(self._torques(Q)[0])):
             return
         _, gp, Hp, Bp, B2p = sample_terms(self.rate, self.model, Q, self.dts)
         w = 0.5 * self.weight
