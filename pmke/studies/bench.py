@@ -37,18 +37,19 @@ def floor_run(cfg: Config) -> tuple[float, float] | None:
         return None
     model, data, fid, m = robot.model, robot.model.createData(), robot.frame_id, robot.m
     x_ref = cfg.path.sample(np.arange(cfg.path.steps(cfg.dt) + 1) * cfg.dt)[0]
-    q = robot.to_pin(np.asarray(cfg.q_init, float))
-    errors = np.empty(len(x_ref))
+    qs = [robot.to_pin(np.asarray(cfg.q_init, float))]
     start = time.perf_counter()
-    for k, x in enumerate(x_ref[1:]):
+    for x in x_ref[1:]:
+        q = qs[-1]
         J = pin.computeFrameJacobian(model, data, q, fid, pin.LOCAL_WORLD_ALIGNED)
         pin.updateFramePlacement(model, data, fid)
         e = robot.task_error(data.oMf[fid], x)
-        errors[k] = np.max(np.abs(robot.task_error(data.oMf[fid], x_ref[k])))  # the step before's residual
-        q = pin.integrate(model, q, np.linalg.pinv(J[:m] if m < 6 else J) @ e)
+        qs.append(pin.integrate(model, q, np.linalg.pinv(J[:m] if m < 6 else J) @ e))
     seconds = time.perf_counter() - start
-    pin.framesForwardKinematics(model, data, q)
-    errors[-1] = np.max(np.abs(robot.task_error(data.oMf[fid], x_ref[-1])))
+    errors = []  # after the clock: the check is not part of the floor
+    for q, x in zip(qs[1:], x_ref[1:], strict=True):
+        pin.framesForwardKinematics(model, data, q)
+        errors.append(np.max(np.abs(robot.task_error(data.oMf[fid], x))))
     return seconds, float(np.max(errors))
 
 
