@@ -53,12 +53,9 @@ class _Point:
         cons = [p.knot_constraint(k, Q[k + 1]) for k in range(h)]
         self.e = np.array([c[0] for c in cons])
         self.A = [-c[1] for c in cons]
-        self.g = np.zeros((h + 1, n))
-        self.Hd = np.zeros((h + 1, n, n))
-        self.Hl = np.zeros((h, n, n))  # Hl[k] = d2E / dq_{k+1} dq_k
-        self.H2 = np.zeros((max(h - 1, 0), n, n))  # H2[k] = d2E / dq_{k+2} dq_k (costs of the torques)
-        self.E = 0.0
-        self.Hfull = None  # a dense Hessian of the unknowns, (h n, h n), in place of the blocks
+        # E, g (h+1, n) and the Hessian: blocks Hd (h+1, n, n), Hl[k] = d2E / dq_{k+1} dq_k, H2[k] = d2E /
+        # dq_{k+2} dq_k (costs of the torques), or a dense Hfull (h n, h n) of the unknowns in their place
+        self.Hfull: np.ndarray | None = None
         self._cost_terms(p, Q)
         if p.clearance is not None:  # the clearance penalty (window.py), its Gauss-Newton blocks
             Hc = np.zeros((h + 1, n, n))
@@ -72,8 +69,8 @@ class _Point:
     def _cost_terms(self, p: WindowProblem, Q: np.ndarray) -> None:
         n = p.n
         if p.on_spline:
-            self.E, g, H = spline_terms(p.cost, p.robot, Q, p.spans, p.ends["v_before"], p.a0)
-            self.g[:] = g
+            self.E, self.g, H = spline_terms(p.cost, p.robot, Q, p.spans, p.ends["v_before"], p.a0)
+            self.Hd = self.Hl = self.H2 = None
             self.Hfull = H[n:, n:].copy()
             return
         t = p.cost.path_terms(p.robot, Q, p.spans, MIDPOINT, batched=False, **p.ends)  # costs of the torques: G-N
@@ -88,7 +85,8 @@ def _assemble(problem: WindowProblem, pt: _Point):
     curvature C (least-squares multipliers, finite differences of ``A_k' nu_k``) and the SVDs of A_k."""
     h, n = problem.h, problem.n
     r = n - problem.robot.m
-    H = np.zeros((h * n, h * n))  # unknowns q_1..q_h; q_0 fixed
+    dense = pt.Hfull is not None  # a dense Hessian stands in for the blocks
+    H = pt.Hfull.copy() if dense else np.zeros((h * n, h * n))  # unknowns q_1..q_h; q_0 fixed
     C = np.zeros((h * n, h * n))
     Zf = np.zeros((h * n, h * r))
     R = np.empty(h * n)
@@ -103,6 +101,8 @@ def _assemble(problem: WindowProblem, pt: _Point):
         curv = np.array([base + problem.knot_constraint(k, problem.robot.integrate(q, d))[1].T @ nu
                          for d in np.eye(n) * _FD]) / _FD
         C[rows, rows] = 0.5 * (curv + curv.T)
+        if dense:
+            continue
         H[rows, rows] = pt.Hd[k + 1]
         if k:
             H[rows, (k - 1) * n:k * n] = pt.Hl[k]
@@ -110,8 +110,6 @@ def _assemble(problem: WindowProblem, pt: _Point):
         if k > 1:
             H[rows, (k - 2) * n:(k - 1) * n] = pt.H2[k - 1]
             H[(k - 2) * n:(k - 1) * n, rows] = pt.H2[k - 1].T
-    if pt.Hfull is not None:
-        H = pt.Hfull.copy()
     return R, Zf, H, C, svds
 
 
