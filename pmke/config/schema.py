@@ -1,5 +1,6 @@
 """The run file's JSON Schema (draft 2020-12), for editors: a YAML language server given it completes and
-checks run files as they are typed (``# yaml-language-server: $schema=pmke-run.schema.json``).
+checks run files as they are typed (``# yaml-language-server: $schema=run.schema.json``, the file
+``pmke schema --out`` wrote).
 
 It is built from the definitions the loader itself checks against, never written twice: the sections'
 field tables (:mod:`~pmke.config.robot_section`, :mod:`~pmke.config.base_section`,

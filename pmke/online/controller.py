@@ -165,7 +165,7 @@ class Controller:
         status = "degraded" if degraded else "singular" if r.damped else "limit" if at_limit else "ok"
         if self._worker is not None:  # after the step: the worker has the gap until the next tick to itself
             self._worker.launch_ahead(self.loop.i)
-        return Command(float(i + 1) * self.dt, q[i + 1].copy(), qd[i].copy(), qdd, status)
+        return Command(t_next, q[i + 1].copy(), qd[i].copy(), qdd, status)
 
     def window_result(self, i: int):  # noqa: ANN201
         """The worker's window for update tick i (None: late, counted)."""
@@ -197,7 +197,8 @@ class Controller:
         return out
 
     def close(self) -> None:
-        """Stop the worker (also done when the controller is garbage collected)."""
+        """Stop the worker thread (or use the controller as a context manager; the thread is a daemon, so an
+        unclosed controller does not keep the process alive)."""
         if self._worker is not None:
             self._worker.stop()
 
