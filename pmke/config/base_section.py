@@ -143,9 +143,9 @@ def _check_planar(arm: Robot) -> None:
 
 def base_echo(robot: Robot) -> dict[str, Any]:
     """The section as resolved, for result.json."""
-    if not isinstance(robot, FloatingArm):
+    if robot.free_base is None:
         return {"type": "fixed"}
-    s = robot.base_spec
+    s = robot.free_base.base_spec
     m = s.inertia
     own = {"mass": s.mass, "inertia": [float(v) for v in (m[0, 0], m[1, 1], m[2, 2], m[0, 1], m[0, 2], m[1, 2])],
            "com": s.com.tolist()} if s.mass > 0 else {}  # the URDF's root link alone: nothing of its own

@@ -368,13 +368,14 @@ def collision_model(robot, settings: CollisionSettings, obstacles: tuple[Obstacl
 
     None when nothing is to be checked: no pair remains (no geometry, or self-collision off and no scene).
     """
-    from pmke.model.floating import FloatingArm, base_model
+    from pmke.model.floating import base_model
 
-    arm = robot.arm if isinstance(robot, FloatingArm) else robot
+    free = robot.free_base
+    arm = robot if free is None else free.arm
     geom = arm_geometry(str(arm.urdf), arm.package_dirs, arm.locked_joints) if arm.urdf else pin.GeometryModel()
     pmodel = arm.model
-    if isinstance(robot, FloatingArm):
-        spec = robot.base_spec
+    if free is not None:
+        spec = free.base_spec
         root = pin.JointModelPlanar() if spec.kind == "planar" else pin.JointModelFreeFlyer()
         base, fid = base_model(root, "floating_base")
         pmodel, geom = pin.appendModel(base, arm.model, base_body(spec.size, spec.body_centre(), fid, base), geom, fid,

@@ -76,15 +76,33 @@ class BaseSpec:
         return np.concatenate([p[:3], quat.coeffs()])
 
 
-class FloatingArm(Robot):
-    """``arm`` on a free-floating base (see the module docstring); the same joints, limits and task.
+def _of_arm(name: str) -> property:
+    """A member a free base shares with its arm: read from the one fixed-base model, never copied."""
+    return property(lambda self: getattr(self.arm, name), doc=f"The arm's ``{name}`` (:class:`Robot`).")
 
-    ``kinematics``, ``forward`` and ``frame_placement`` are the inertial frame's, with the
-    base where the anchor's history puts it; ``jacobian`` is ``J*``, ``mass_matrix`` ``H*``.
+
+class FloatingArm:
+    """``arm`` on a free-floating base (see the module docstring): a second :class:`ArmModel`, beside
+    :class:`Robot`, that holds its arm rather than copying it.
+
+    The joints, limits, task, configuration arithmetic and cost settings are the arm's, read through
+    (setting a limit here sets it on the arm). ``kinematics``, ``forward`` and ``frame_placement`` are
+    the inertial frame's, with the base where the anchor's history puts it; ``jacobian`` is ``J*``,
+    ``mass_matrix`` ``H*``, ``torques`` those of the unforced base.
     """
 
+    name, task, nv, m = _of_arm("name"), _of_arm("task"), _of_arm("nv"), _of_arm("m")
+    model, ee_frame, joints, mimics = _of_arm("model"), _of_arm("ee_frame"), _of_arm("joints"), _of_arm("mimics")
+    urdf, package_dirs, locked_joints = _of_arm("urdf"), _of_arm("package_dirs"), _of_arm("locked_joints")
+    torque_weights, motors, gravity = _of_arm("torque_weights"), _of_arm("motors"), _of_arm("gravity")
+    lower, upper, velocity_limit = _of_arm("lower"), _of_arm("upper"), _of_arm("velocity_limit")
+    acceleration_limit, effort_limit = _of_arm("acceleration_limit"), _of_arm("effort_limit")
+    set_effort_limit, set_acceleration_limit = _of_arm("set_effort_limit"), _of_arm("set_acceleration_limit")
+    set_gravity, to_pin, task_vector, task_error = (_of_arm("set_gravity"), _of_arm("to_pin"),
+                                                    _of_arm("task_vector"), _of_arm("task_error"))
+    integrate, difference = _of_arm("integrate"), _of_arm("difference")
+
     def __init__(self, arm: Robot, spec: BaseSpec) -> None:
-        self.__dict__.update(arm.__dict__)  # joints, limits, task, URDF and the cost settings
         self.collision = None  # the arm's hangs on the fixed model; the config builds the floating one
         self.arm, self.base_spec, self.nb = arm, spec, spec.nb
         root = pin.JointModelPlanar() if spec.kind == "planar" else pin.JointModelFreeFlyer()
@@ -217,7 +235,16 @@ class FloatingArm(Robot):
 
     # ---- the ArmModel contract, in the inertial frame --------------------
     def frame_placement(self, q: np.ndarray) -> pin.SE3:
+        """The end effector's placement in the inertial frame."""
         return self.kinematics(q)[0]
+
+    def forward(self, q: np.ndarray) -> np.ndarray:
+        """Task coordinates of the end effector in the inertial frame."""
+        return self.task_vector(self.frame_placement(q))
+
+    def jacobian(self, q: np.ndarray) -> np.ndarray:
+        """The derivative of :meth:`forward`, (m x nv): ``J*`` near the anchor (see :meth:`kinematics`)."""
+        return self.kinematics(q)[1]
 
     def kinematics(self, q: np.ndarray) -> tuple[pin.SE3, np.ndarray]:
         """End-effector placement (inertial frame) and the derivative of this model's ``forward`` (m x nv).
@@ -348,7 +375,8 @@ class FloatingArm(Robot):
         return np.concatenate([h.linear, h.angular])
 
     def describe(self) -> dict:
-        out = super().describe()
+        """The arm's description and the base's."""
+        out = self.arm.describe()
         s = self.base_spec
         out["base"] = {"type": "free", "kind": s.kind, "mass": s.mass, "inertia": s.inertia.tolist(),
                        "pose": s.pose.tolist()}
