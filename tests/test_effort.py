@@ -27,6 +27,15 @@ def _rnea_peaks(model: pin.Model, t: np.ndarray, q: np.ndarray) -> np.ndarray:
     return np.abs(np.array([pin.rnea(model, data, qi, vi, ai) for qi, vi, ai in zip(q, v, a, strict=True)]))
 
 
+def _rnea_with_rest(model: pin.Model, t: np.ndarray, q: np.ndarray) -> np.ndarray:
+    """|tau| at every sample, the ends included: RNEA on central differences of q with the arm at rest before
+    the first sample and after the last (q repeated there)."""
+    data, dt = model.createData(), t[1] - t[0]
+    p = np.vstack([q[:1], q, q[-1:]])
+    v, a = (p[2:] - p[:-2]) / (2 * dt), (p[2:] - 2 * p[1:-1] + p[:-2]) / dt**2
+    return np.abs(np.array([pin.rnea(model, data, qi, vi, ai) for qi, vi, ai in zip(q, v, a, strict=True)]))
+
+
 @pytest.mark.parametrize("planner", ["lsv", "pmke"])
 def test_the_peak_torque_ratio_is_rneas_torque_over_the_urdfs_effort(planner):
     result = pmke.plan(pmke.config_from_dict(_sim2()), planner)
@@ -41,11 +50,11 @@ def test_the_peak_torque_ratio_is_rneas_torque_over_the_urdfs_effort(planner):
 def test_a_motion_over_its_effort_limit_is_limits_violated_naming_the_joint_and_time(tmp_path, cli):
     raw = _sim2(max_effort=1e-4)  # N m: far below what the path needs
     result = pmke.plan(pmke.config_from_dict(raw), "lsv")
-    tau = _rnea_peaks(pin.buildModelFromUrdf(str(URDF)), result.motion.t, result.motion.q)
-    j = int(np.argmax(tau[5:-5].max(axis=0)))
+    tau = _rnea_with_rest(pin.buildModelFromUrdf(str(URDF)), result.motion.t, result.motion.q)
+    j = int(np.argmax(tau.max(axis=0)))
     assert result.status == "limits_violated" and f"joint{j + 1}" in result.status_reason
     assert "times its effort limit" in result.status_reason
-    assert result.metrics["peak_torque_ratio"] == pytest.approx(tau[5:-5].max() / 1e-4, rel=0.02)
+    assert result.metrics["peak_torque_ratio"] == pytest.approx(tau.max() / 1e-4, rel=0.02)
     (tmp_path / "run.yaml").write_text(yaml.safe_dump(raw))
     proc = cli("run", str(tmp_path / "run.yaml"), "--planner", "lsv", "--out", str(tmp_path / "out"))
     assert proc.returncode == 3 and "limits_violated" in proc.stdout
@@ -96,3 +105,22 @@ def test_sim1_at_a_fifth_of_a_milli_newton_metre_is_limits_violated_for_every_pl
     result = pmke.plan(_small_sim1(2e-4), planner)
     assert result.status == "limits_violated" and "joint1" in result.status_reason
     assert result.metrics["peak_torque_ratio"] > 1.0
+
+
+def _sim1(**robot) -> dict:
+    raw = yaml.safe_load((PAPER / "sim1.yaml").read_text())
+    raw["robot"].update(urdf=str(URDF), **robot)
+    return raw
+
+
+@pytest.mark.parametrize("planner,limit", [("lsv", 2e-3), ("wpinv", 8e-4), ("pmke", 1e-3)])
+def test_the_ik_step_keeps_to_an_effort_limit_its_unlimited_motion_breaks(planner, limit):
+    """Each planner's motion along sim 1 needs more than ``limit`` N m at some joint when the URDF's 10 N m is
+    the limit; with ``limit`` as max_effort the IK step keeps every torque within it (RNEA from q alone)."""
+    free = pmke.plan(pmke.config_from_dict(_sim1()), planner)
+    model = pin.buildModelFromUrdf(str(URDF))
+    assert free.ok and _rnea_peaks(model, free.motion.t, free.motion.q)[2:-2].max() > limit * 1.03
+    limited = pmke.plan(pmke.config_from_dict(_sim1(max_effort=limit)), planner)
+    assert limited.ok, limited.status_reason
+    assert limited.metrics["peak_torque_ratio"] <= 1.0
+    assert _rnea_peaks(model, limited.motion.t, limited.motion.q)[2:-2].max() <= limit * 1.02

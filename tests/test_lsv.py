@@ -56,3 +56,24 @@ def test_energy_integral_equals_the_sum_of_its_definition(result, config):
     assert r.kinetic_energy_integral == pytest.approx(e, rel=1e-12)
     assert r.series["energy_integral"][-1] == pytest.approx(e, rel=1e-12)
     np.testing.assert_allclose(np.diff(m.q, axis=0) / m.dt, m.qd[:-1], atol=1e-12)
+
+
+def test_the_steering_brakes_toward_a_limit_at_its_share_of_the_deceleration(paper_robot):
+    """``steering_brake`` f: the secondary step toward a limit d away is at most c (sqrt(2.25 + 2 d / c) - 1.5)
+    with c = f a_max dt^2, and a joint that takes it and then slows by c a step stops short of the limit."""
+    from pmke.planners.tracker import Tracker
+
+    dt, f = 0.01, 0.25
+    tracker = Tracker(paper_robot, dt=dt, steering_brake=f)
+    d = 0.02
+    q = paper_robot.upper - d
+    q[1:] = 0.0
+    c = f * paper_robot.acceleration_limit[0] * dt**2
+    lo, hi = tracker.steering_bounds(q)
+    assert hi[0] == pytest.approx(c * (np.sqrt(2.25 + 2 * d / c) - 1.5), rel=1e-12)
+    step, travelled = hi[0], 0.0
+    while step > 0:
+        travelled, step = travelled + step, step - c
+    assert travelled <= d
+    full = Tracker(paper_robot, dt=dt).step_bounds(q)[1][0]
+    assert hi[0] < 0.6 * full  # a quarter of the deceleration: about half the speed

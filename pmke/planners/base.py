@@ -74,11 +74,14 @@ class Planner:
     def _plan(self, model: ArmModel, path: TimedPath, q_init: np.ndarray) -> Motion:
         return run_tracking(model, path, q_init, self.settings.dt, self.tracker(model), deadline=self.deadline)
 
-    def tracker(self, model: ArmModel, metric_cost: VelocityMetricCost | None = None) -> Tracker:
-        """The IK step with this planner's settings; with ``metric_cost``, steps in its metric W(q)."""
+    def tracker(self, model: ArmModel, metric_cost: VelocityMetricCost | None = None,
+                steering_brake: float | None = None) -> Tracker:
+        """The IK step with this planner's settings; with ``metric_cost``, steps in its metric W(q);
+        ``steering_brake`` as :class:`Tracker`'s."""
         s = self.settings
         metric = (lambda q: metric_cost.metric(model, q)) if metric_cost is not None else None
-        return Tracker(model, s.singular_threshold, s.corrections, dt=s.dt, metric=metric)
+        return Tracker(model, s.singular_threshold, s.corrections, dt=s.dt, metric=metric,
+                       steering_brake=steering_brake)
 
 
 class TrackingLoop:

@@ -33,6 +33,10 @@ def _between(lo: int, hi: int):
     return lambda v: None if lo <= v <= hi else f"must be between {lo} and {hi} (got {v})"
 
 
+def _fraction(v: float) -> str | None:
+    return None if 0 < v <= 1 else f"must be above 0 and at most 1 (got {v})"
+
+
 def _named_cost(v: str) -> str | None:
     if v in COSTS:
         return None
@@ -163,6 +167,9 @@ class PMKESettings(TrackerSettings):
     receding_end: bool | None = setting(
         None, "", "keep updating to the end of the path, the window cut at T (true), or follow the last "
         "prediction once the time left is the window (false, the paper) (by method: paper false, improved true)")
+    steering_brake: float | None = setting(
+        None, "", "the steering brakes toward a position limit at this fraction of the acceleration limit, "
+        "leaving the rest to the task (none: the IK step's own braking alone; docs/pmke.md)", _optional(_fraction))
     solver: str = setting("newton", "", "window solver: newton (structured SQP) or slsqp (scipy)",
                           _one_of("newton", "slsqp"))
     max_iterations: int = setting(200, "", "iteration cap per window optimisation", _at_least(1))

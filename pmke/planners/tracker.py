@@ -27,6 +27,19 @@ re-solved with the remaining joints, until no joint violates. When too few
 joints remain free the task is tracked as well as the free joints allow, and
 the error shows in the tracking metric (and the result's status).
 
+Effort limits (:mod:`pmke.planners.effort`): the torques the step costs at q_i, from its
+speed dq / dt and acceleration (dq - dq_prev) / dt^2, are kept within the joints' effort
+limits by the same QP, the torques linearised at the step; where the path needs more than
+the motors give, as nearly as the box allows, and the verdict says so.
+
+Brakeable steering (``steering_brake``, a fraction f of the acceleration limit): the
+secondary step ``dq0`` is first kept inside the same braking envelope at f times
+the deceleration, so a joint the prediction drives toward a limit arrives slowly
+enough that, when it stops there, the other joints can take over its share of
+the task within their own acceleration limits (at the full deceleration they
+could not, and the path was missed by up to 0.1 mm on the Panda; docs/pmke.md).
+The task's own motion keeps the whole envelope.
+
 Collisions (the model's ``collision``, :mod:`pmke.model.collision`): every pair nearer than the
 margin plus the influence distance ``d_i`` gets a velocity damper on the step,
 
@@ -66,6 +79,7 @@ from scipy.linalg import solve_triangular
 from pmke.model.collision import avoided
 from pmke.model.interface import ArmModel
 from pmke.planners.dampers import avoid
+from pmke.planners.effort import keep_effort
 
 _TASK_SLACK = 1e-6  # relative task residual a clamped step may leave before the secondary step yields
 
@@ -89,10 +103,13 @@ class Tracker:
         corrections: Gauss-Newton corrections per step.
         dt: IK step, s (for the velocity and acceleration limits; None: neither).
         metric: ``W(q)`` for a weighted step (see the module docstring); None: Euclidean.
+        steering_brake: the secondary step's braking at this fraction of the acceleration limits (see the
+            module docstring); None: the step's own box alone.
     """
 
     def __init__(self, robot: ArmModel, singular_threshold: float = 1e-2, corrections: int = 1,
-                 dt: float | None = None, metric: Callable[[np.ndarray], np.ndarray] | None = None) -> None:
+                 dt: float | None = None, metric: Callable[[np.ndarray], np.ndarray] | None = None,
+                 steering_brake: float | None = None) -> None:
         self.robot, self.threshold, self.corrections, self.metric = robot, singular_threshold, corrections, metric
         self.tol = 1e-11
         self.lower, self.upper = robot.lower, robot.upper
@@ -100,6 +117,8 @@ class Tracker:
         self.max_change = robot.acceleration_limit * dt**2 if dt else np.full(robot.nv, np.inf)
         self.dt, self.collision = dt, avoided(robot) if dt else None
         self._all_finite_change = bool(np.all(np.isfinite(self.max_change)))
+        self.steering_change = None if steering_brake is None else self.max_change * steering_brake
+        self.effort = robot.effort_limit if dt and np.any(np.isfinite(robot.effort_limit)) else None
 
     def on(self, robot: ArmModel) -> Tracker:
         """This step on ``robot``, the same arm with its free base anchored elsewhere (the tracking loop's
@@ -120,20 +139,41 @@ class Tracker:
         return (Vt.T * inv) @ U.T, Vt.T, smin, damped
 
     def step_bounds(self, q: np.ndarray, dq_prev: np.ndarray | None = None,
-                    steps_left: int | None = None) -> tuple[np.ndarray, np.ndarray]:
+                    steps_left: int | None = None, stop_change: np.ndarray | None = None
+                    ) -> tuple[np.ndarray, np.ndarray]:
         """Box on dq from the position, braking, velocity and acceleration limits.
 
         Positions, braking and speeds give a box that contains 0; the acceleration
         box around ``dq_prev`` (the previous step, rad or m) is clipped into it, so
         the position limits win where the two cannot both hold. With ``steps_left``
         (this step included) the speed is also kept low enough to stop by the end
-        of the run: |dq| <= acceleration_limit dt^2 steps_left.
+        of the run: |dq| <= acceleration_limit dt^2 steps_left (``stop_change`` in place of
+        acceleration_limit dt^2, where the motors' effort brakes more slowly).
         """
+        c = self.max_change
+        lo, hi = self._room(q, c, self._all_finite_change)
+        if steps_left is not None:
+            with np.errstate(invalid="ignore"):  # an inf limit times the steps left
+                stop = (c if stop_change is None else stop_change) * steps_left
+            lo, hi = np.maximum(lo, -stop), np.minimum(hi, stop)
+        lo, hi = np.minimum(lo, 0.0), np.maximum(hi, 0.0)
+        if dq_prev is None or not self._all_finite_change:
+            return lo, hi
+        return np.minimum(np.maximum(dq_prev - c, lo), hi), np.minimum(np.maximum(dq_prev + c, lo), hi)
+
+    def steering_bounds(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The box of :meth:`step_bounds` (no acceleration box, no stop by the end) with the braking at
+        ``steering_brake`` times the deceleration: where the secondary step ``dq0`` is kept, (lo, hi)."""
+        c = self.steering_change
+        lo, hi = self._room(q, c, self._all_finite_change)
+        return np.minimum(lo, 0.0), np.maximum(hi, 0.0)
+
+    def _room(self, q: np.ndarray, c: np.ndarray, finite: bool) -> tuple[np.ndarray, np.ndarray]:
+        """The room positions, braking at ``c`` a step and speeds leave the step (``finite``: every c is)."""
         # elementwise and exact (max, min, no reordered sums): a hot path, so no np.where, clip or errstate
         # where every acceleration limit is finite, the usual case
         to_lower, to_upper = self.robot.difference(q, self.lower), self.robot.difference(q, self.upper)
-        c = self.max_change
-        if self._all_finite_change:
+        if finite:
             brake_hi = c * (np.sqrt(2.25 + 2 * np.maximum(to_upper, 0) / c) - 1.5)
             brake_lo = -c * (np.sqrt(2.25 + 2 * np.maximum(-to_lower, 0) / c) - 1.5)
         else:
@@ -144,14 +184,16 @@ class Tracker:
                                     -np.inf)
         lo = np.maximum(np.maximum(to_lower, -self.max_step), brake_lo)
         hi = np.minimum(np.minimum(to_upper, self.max_step), brake_hi)
-        if steps_left is not None:
-            with np.errstate(invalid="ignore"):  # an inf limit times the steps left
-                stop = c * steps_left
-            lo, hi = np.maximum(lo, -stop), np.minimum(hi, stop)
-        lo, hi = np.minimum(lo, 0.0), np.maximum(hi, 0.0)
-        if dq_prev is None or not self._all_finite_change:
-            return lo, hi
-        return np.minimum(np.maximum(dq_prev - c, lo), hi), np.minimum(np.maximum(dq_prev + c, lo), hi)
+        return lo, hi
+
+    def _effort_stop(self, q: np.ndarray, steps_left: int | None) -> np.ndarray | None:
+        """The change per step the effort limits can brake at, ``dt^2 effort / M_jj``, where below the
+        acceleration limit's (None elsewhere): so the arm can still stop by the end within them."""
+        if self.effort is None or steps_left is None:
+            return None
+        with np.errstate(invalid="ignore"):
+            brake = self.dt**2 * self.effort / np.diag(self.robot.mass_matrix(q))
+        return np.minimum(brake, self.max_change) if np.any(brake < self.max_change) else None
 
     def _least(self, J: np.ndarray, e: np.ndarray, d0: np.ndarray | None, damped: bool | None = None):
         """argmin |dq - d0| under J dq = e (damped least squares when damped): (dq, sigma_min, damped)."""
@@ -240,10 +282,24 @@ class Tracker:
         lo, hi = self.step_bounds(q, dq_prev, steps_left)
         W = self.metric(q) if self.metric else None
         e = robot.task_error(placement, x_next)
-        dq, smin, damped = self.solve(J, e, dq0, lo, hi, W)
+        if dq0 is not None and self.steering_change is not None:
+            slo, shi = self.steering_bounds(q)
+            dq0 = np.minimum(np.maximum(dq0, slo), shi)
+        stop = self._effort_stop(q, steps_left)
+        if stop is not None:  # the effort's slower braking to rest, as long as the task can still be met in it
+            elo, ehi = self.step_bounds(q, dq_prev, steps_left, stop)
+            dq, smin, damped = self.solve(J, e, dq0, elo, ehi, W)
+            if np.max(np.abs(J @ dq - e)) <= _TASK_SLACK * max(np.max(np.abs(e)), 1e-9):
+                lo, hi = elo, ehi
+            else:
+                stop = None
+        if stop is None:
+            dq, smin, damped = self.solve(J, e, dq0, lo, hi, W)
         relaxed = False
         if self.collision is not None:
             dq, relaxed = avoid(self, q, J, e, dq0, lo, hi, W, dq, damped)
+        if self.effort is not None and dq_prev is not None and not relaxed:
+            dq = keep_effort(self, q, J, e, dq0, lo, hi, W, dq, dq_prev)
         for _ in range(0 if relaxed else self.corrections):
             placement, J = robot.kinematics(robot.integrate(q, dq))
             e = robot.task_error(placement, x_next)

@@ -1,0 +1,82 @@
+"""Effort limits on an IK step: the torques the step will cost kept within the motors' rating.
+
+The step ``dq`` from ``q_i`` fixes the torques at sample i as the verdict reads them
+(:func:`pmke.costs.dynamic.sample_motion`): the speed ``v = dq / dt`` held over the step and the
+acceleration ``a = (dq - dq_prev) / dt^2``, so
+
+    tau_i(dq) = RNEA(q_i, dq / dt, (dq - dq_prev) / dt^2)        (N m, or N for a sliding joint)
+
+(on a free base the torques with the base unforced: the model's ``torques``). Where the step the
+tracker chose keeps ``|tau_i| <= effort`` it is kept as it is (one RNEA pass). Otherwise the step
+is the QP of the tracker's collision step, ``min (dq - dq0)' W (dq - dq0)`` under ``J dq = e``, the
+box and any dampers, with the torques linearised at that step,
+
+    tau(dq) + D (x - dq),   D = (dtau/da) / dt^2 + (dtau/dv) / dt,
+
+held within ``EFFORT_TARGET`` of the limit (the linearisation's slack). Where the box leaves no
+room for that (the path itself needs more torque than the motors give), the effort rows are met
+as nearly as the box allows, the task exact, and the verdict reports ``limits_violated``. (Keeping
+the tracker's own step there instead was worse: on sim 1 at 0.7 mN m the switches between the two
+steps gave 30 times the limit, against 1.8 this way and 3.1 for a step that ignores the limit.)
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import daqp
+import numpy as np
+
+from pmke.planners.dampers import dampers
+
+Tracker = Any  # a pmke.planners.tracker.Tracker (its robot, dt, collision and effort are read)
+
+EFFORT_TARGET = 0.995  # the QP's torques stay within this share of the limit: the linearisation's slack
+_EQ, _SOFT, _INF = 5, 8, 1e30  # daqp's senses of an equality row and a soft one; its infinity
+
+
+def step_torques(tracker: Tracker, q: np.ndarray, dq: np.ndarray, dq_prev: np.ndarray) -> np.ndarray:
+    """``tau_i`` of the module docstring for the step ``dq`` (N m or N)."""
+    dt = tracker.dt
+    return tracker.robot.torques(q, dq / dt, (dq - dq_prev) / dt**2)
+
+
+def keep_effort(tracker: Tracker, q: np.ndarray, J: np.ndarray, e: np.ndarray, dq0: np.ndarray | None,
+                lo: np.ndarray, hi: np.ndarray, W: np.ndarray | None, dq: np.ndarray, dq_prev: np.ndarray
+                ) -> np.ndarray:
+    """``dq`` when its torques are within the effort limits; else the QP step of the module docstring."""
+    limit = tracker.effort
+    tau = step_torques(tracker, q, dq, dq_prev)
+    if np.all(np.abs(tau) <= limit):
+        return dq
+    dt, rows = tracker.dt, np.isfinite(limit)
+    _, _, Tv, Ta = tracker.robot.torque_derivatives(q, dq / dt, (dq - dq_prev) / dt**2)
+    D = (Ta / dt**2 + Tv / dt)[rows]
+    room = EFFORT_TARGET * limit[rows]
+    upper, lower = room - tau[rows] + D @ dq, -room - tau[rows] + D @ dq
+    n = len(dq)
+    Wn = np.eye(n) if W is None else W / np.mean(np.diag(W))
+    f = -Wn @ (np.zeros(n) if dq0 is None else dq0)
+    A, b = (dampers(tracker, q)[:2] if tracker.collision is not None else (np.zeros((0, n)), np.zeros(0)))
+    for soft in (False, True):
+        step = _qp(Wn, f, J, e, A, b, D, lower, upper, lo, hi, soft)
+        if step is not None:
+            return step
+    return dq
+
+
+def _qp(H: np.ndarray, f: np.ndarray, J: np.ndarray, e: np.ndarray, A: np.ndarray, b: np.ndarray, D: np.ndarray,
+        lower: np.ndarray, upper: np.ndarray, lo: np.ndarray, hi: np.ndarray, soft: bool) -> np.ndarray | None:
+    """``argmin 1/2 x'Hx + f'x`` under ``J x = e``, ``A x >= b``, ``lower <= D x <= upper`` and the box; None if
+    none. ``soft``: the effort rows may be violated where nothing meets them (daqp's soft rows, their
+    violation weighed far above the objective), so the torques come as near to them as the rest allows."""
+    k = len(lo) + len(e) + len(b)
+    sense = np.zeros(k + len(lower), dtype=np.int32)
+    sense[len(lo): k - len(b)] = _EQ
+    if soft:
+        sense[k:] = _SOFT
+    M = np.ascontiguousarray(np.vstack([J, A, D]))
+    x, _, flag, _ = daqp.solve(np.ascontiguousarray(H), np.ascontiguousarray(f), M,
+                               np.concatenate([hi, e, np.full(len(b), _INF), upper]),
+                               np.concatenate([lo, e, b, lower]), sense, rho_soft=1e-8)
+    return np.array(x) if flag >= 1 and np.all(np.isfinite(x)) else None
