@@ -5,6 +5,7 @@ from __future__ import annotations
 from functools import cache
 
 import pytest
+import yaml
 
 import pmke
 
@@ -57,3 +58,21 @@ def test_pmke_spends_less_than_lsv_in_the_chosen_cost(name):
     cost, results = _results(name, ("lsv", "pmke"))
     assert results["pmke"].ok, results["pmke"].status_reason
     assert results["pmke"].metrics["costs"][cost] < results["lsv"].metrics["costs"][cost]
+
+
+@pytest.mark.slow
+def test_the_finer_torque_window_on_the_panda_tracks_only_with_brakeable_steering():
+    """panda_line_torque asks for dT = 0.5 s and steering_brake 0.25. The windows put joints at their limits,
+    where gravity loads the arm least; steering that drives a joint there at the IK step's full deceleration
+    (no steering_brake) leaves the others no acceleration to take over its share of the task when it stops,
+    and the path is missed. With the brake the motion is valid and below the default window's torque."""
+    raw = yaml.safe_load((COSTS_DIR / "panda_line_torque.yaml").read_text())
+    assert raw["planner"]["pmke"]["prediction_step"] == 0.5 and raw["planner"]["pmke"]["steering_brake"] == 0.25
+    braked = _plan("panda_line_torque", "pmke")
+    del raw["planner"]["pmke"]["steering_brake"]
+    unbraked = pmke.plan(pmke.config_from_dict(raw, base=COSTS_DIR), "pmke")
+    assert unbraked.status == "tracking_failed"
+    assert braked.ok, braked.status_reason
+    raw["planner"]["pmke"] = {"cost": "torque"}
+    default = pmke.plan(pmke.config_from_dict(raw, base=COSTS_DIR), "pmke")
+    assert default.ok and braked.costs["torque"] < default.costs["torque"]

@@ -15,5 +15,7 @@ path:
 planner:
   name: global
   dt: 0.01
-  pmke: {cost: torque}                # the window minimises it too
+  # the window minimises it too; the finer window (dT 0.5 s) finds the postures gravity loads least, and
+  # needs steering that brakes toward the joint limits it holds them at (docs/pmke.md)
+  pmke: {cost: torque, prediction_step: 0.5, steering_brake: 0.25}
   global: {cost: torque, time_limit: 400}   # 100-150 s here: 200-iteration polishes on 1000 steps, with the self-collision term

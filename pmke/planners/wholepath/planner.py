@@ -46,7 +46,8 @@ from pmke.planners.wholepath.trajopt import PathProblem
 from pmke.planners.wpinv import WeightedPinv
 
 _SAME_ENERGY = 0.02  # relative: coarse optima this close in cost may still be different finalists
-FINE_WINDOW = {"prediction_step": 0.5, "horizon": 6}  # s, samples: the second PMKE start of a cost of the torques
+# s, samples, share: the second PMKE start of a cost of the torques, its steering braked so that it stays on the path
+FINE_WINDOW = {"prediction_step": 0.5, "horizon": 6, "steering_brake": 0.25}
 
 
 def _different(Q: np.ndarray, Qb: np.ndarray) -> bool:
