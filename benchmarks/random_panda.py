@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import statistics
 import sys
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -44,6 +45,16 @@ def random_config(rng: np.random.Generator) -> dict | None:
     return raw
 
 
+def random_configs(rng: np.random.Generator, n: int) -> Iterator[tuple[int, dict]]:
+    """``n`` reachable random configs, numbered from 1 (unreachable draws skipped, the rng advanced)."""
+    done = 0
+    while done < n:
+        raw = random_config(rng)
+        if raw is not None:
+            done += 1
+            yield done, raw
+
+
 def _plan(raw: dict, name: str, settings: dict) -> pmke.Result:
     planner = "pmke" if name == "paper" else name
     cfg = pmke.config_from_dict({**raw, "planner": {"name": planner, planner: settings}})
@@ -55,12 +66,7 @@ def main(n: int = 100, seed: int = 1, n_global: int = 10) -> None:
     energy: dict[str, list[float]] = {k: [] for k in [*PLANNERS, "global"]}
     times: dict[str, list[float]] = {k: [] for k in energy}
     bad = []
-    done = 0
-    while done < n:
-        raw = random_config(rng)
-        if raw is None:
-            continue
-        done += 1
+    for done, raw in random_configs(rng, n):
         names = [*PLANNERS, "global"] if done <= n_global else list(PLANNERS)
         for name in names:
             res = _plan(raw, name, PLANNERS.get(name, {}))

@@ -20,7 +20,7 @@ import numpy as np
 import pmke
 
 sys.path.insert(0, str(Path(__file__).parent))
-from random_panda import random_config  # noqa: E402  (a sibling script, not a package)
+from random_panda import random_configs  # noqa: E402  (a sibling script, not a package)
 
 PLANNERS = {"lsv": ("lsv", {}), "pmke": ("pmke", {"cost": "torque"}),
             "pmke_fine": ("pmke", {"cost": "torque", "prediction_step": 0.5, "steering_brake": 0.25}),
@@ -37,12 +37,7 @@ def main(n: int = 5, seed: int = 3) -> None:
     rng = np.random.default_rng(seed)
     torque: dict[str, list[float]] = {k: [] for k in PLANNERS}
     bad: list[tuple[int, str, str]] = []
-    done = 0
-    while done < n:
-        raw = random_config(rng)
-        if raw is None:
-            continue
-        done += 1
+    for done, raw in random_configs(rng, n):
         for name, (planner, settings) in PLANNERS.items():
             res = _plan(raw, planner, settings)
             torque[name].append(res.costs["torque"])
