@@ -24,15 +24,14 @@ from __future__ import annotations
 
 from typing import Any
 
-import daqp
 import numpy as np
 
 from pmke.planners.dampers import dampers
+from pmke.planners.qp import Rows, at_least, equal, solve_qp
 
 Tracker = Any  # a pmke.planners.tracker.Tracker (its robot, dt, collision and effort are read)
 
 EFFORT_TARGET = 0.995  # the QP's torques stay within this share of the limit: the linearisation's slack
-_EQ, _SOFT, _INF = 5, 8, 1e30  # daqp's senses of an equality row and a soft one; its infinity
 
 
 def step_torques(tracker: Tracker, q: np.ndarray, dq: np.ndarray, dq_prev: np.ndarray) -> np.ndarray:
@@ -58,25 +57,8 @@ def keep_effort(tracker: Tracker, q: np.ndarray, J: np.ndarray, e: np.ndarray, d
     Wn = np.eye(n) if W is None else W / np.mean(np.diag(W))
     f = -Wn @ (np.zeros(n) if dq0 is None else dq0)
     A, b = (dampers(tracker, q)[:2] if tracker.collision is not None else (np.zeros((0, n)), np.zeros(0)))
-    for soft in (False, True):
-        step = _qp(Wn, f, J, e, A, b, D, lower, upper, lo, hi, soft)
+    for kind in ("inequality", "soft"):  # soft: as near to the limits as the rest allows
+        step = solve_qp(Wn, f, lo, hi, equal(J, e), at_least(A, b), Rows(D, lower, upper, kind))
         if step is not None:
             return step
     return dq
-
-
-def _qp(H: np.ndarray, f: np.ndarray, J: np.ndarray, e: np.ndarray, A: np.ndarray, b: np.ndarray, D: np.ndarray,
-        lower: np.ndarray, upper: np.ndarray, lo: np.ndarray, hi: np.ndarray, soft: bool) -> np.ndarray | None:
-    """``argmin 1/2 x'Hx + f'x`` under ``J x = e``, ``A x >= b``, ``lower <= D x <= upper`` and the box; None if
-    none. ``soft``: the effort rows may be violated where nothing meets them (daqp's soft rows, their
-    violation weighed far above the objective), so the torques come as near to them as the rest allows."""
-    k = len(lo) + len(e) + len(b)
-    sense = np.zeros(k + len(lower), dtype=np.int32)
-    sense[len(lo): k - len(b)] = _EQ
-    if soft:
-        sense[k:] = _SOFT
-    M = np.ascontiguousarray(np.vstack([J, A, D]))
-    x, _, flag, _ = daqp.solve(np.ascontiguousarray(H), np.ascontiguousarray(f), M,
-                               np.concatenate([hi, e, np.full(len(b), _INF), upper]),
-                               np.concatenate([lo, e, b, lower]), sense, rho_soft=1e-8)
-    return np.array(x) if flag >= 1 and np.all(np.isfinite(x)) else None
