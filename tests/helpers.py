@@ -205,3 +205,25 @@ def clock_budget(step: float):
         yield c
     finally:
         clock.now = old
+
+
+# a sliding joint, a continuous one and a revolute one: the joint kinds beyond the paper's
+SLIDE_AND_SPIN = """<?xml version="1.0"?>
+<robot name="slide_and_spin">
+  <link name="base"/>
+  <joint name="slide" type="prismatic"><parent link="base"/><child link="carriage"/><axis xyz="1 0 0"/>
+    <limit lower="-0.5" upper="0.5" effort="10" velocity="1"/></joint>
+  <link name="carriage"><inertial><mass value="2.0"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial></link>
+  <joint name="spin" type="continuous"><parent link="carriage"/><child link="arm1"/><axis xyz="0 0 1"/>
+    <limit effort="10" velocity="3"/></joint>
+  <link name="arm1"><inertial><origin xyz="0.15 0 0"/><mass value="0.5"/>
+    <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.004" iyz="0" izz="0.004"/></inertial></link>
+  <joint name="elbow" type="revolute"><parent link="arm1"/><child link="arm2"/><origin xyz="0.3 0 0"/>
+    <axis xyz="0 0 1"/><limit lower="-2.5" upper="2.5" effort="10" velocity="3"/></joint>
+  <link name="arm2"><inertial><origin xyz="0.1 0 0"/><mass value="0.3"/>
+    <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.002" iyz="0" izz="0.002"/></inertial></link>
+  <joint name="tip" type="fixed"><parent link="arm2"/><child link="tool"/><origin xyz="0.2 0 0"/></joint>
+  <link name="tool"/>
+</robot>
+"""

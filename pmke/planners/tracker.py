@@ -77,6 +77,7 @@ import numpy as np
 from scipy.linalg import solve_triangular
 
 from pmke.model.collision import avoided
+from pmke.model.inertia_bound import mass_diagonal_bound
 from pmke.model.interface import ArmModel
 from pmke.planners.dampers import avoid
 from pmke.planners.effort import keep_effort
@@ -119,6 +120,7 @@ class Tracker:
         self._all_finite_change = bool(np.all(np.isfinite(self.max_change)))
         self.steering_change = None if steering_brake is None else self.max_change * steering_brake
         self.effort = robot.effort_limit if dt and np.any(np.isfinite(robot.effort_limit)) else None
+        self._effort_stop_below = self._effort_stop_reach()
 
     def on(self, robot: ArmModel) -> Tracker:
         """This step on ``robot``, the same arm with its free base anchored elsewhere (the tracking loop's
@@ -189,11 +191,29 @@ class Tracker:
     def _effort_stop(self, q: np.ndarray, steps_left: int | None) -> np.ndarray | None:
         """The change per step the effort limits can brake at, ``dt^2 effort / M_jj``, where below the
         acceleration limit's (None elsewhere): so the arm can still stop by the end within them."""
-        if self.effort is None or steps_left is None:
+        if self.effort is None or steps_left is None or steps_left >= self._effort_stop_below:
             return None
         with np.errstate(invalid="ignore"):
             brake = self.dt**2 * self.effort / np.diag(self.robot.mass_matrix(q))
         return np.minimum(brake, self.max_change) if np.any(brake < self.max_change) else None
+
+    def _effort_stop_reach(self) -> float:
+        """The steps left below which :meth:`_effort_stop` may bind (0: never; inf: always look).
+
+        With ``M_jj(q) <= b_j`` (:func:`~pmke.model.inertia_bound.mass_diagonal_bound`) the effort brakes
+        at least ``dt^2 effort_j / b_j`` a step; where that is the acceleration limit's or more, or the
+        stop it allows over the steps left is past the speed limit's step, the stop leaves the box as it
+        is, so the CRBA it needs is skipped, with the same step."""
+        if self.effort is None:
+            return 0.0
+        bound = mass_diagonal_bound(self.robot.model) if self.robot.model.nv == self.robot.nv else None
+        if bound is None:
+            return np.inf
+        floor = self.dt**2 * self.effort / bound
+        slow = floor < self.max_change
+        if not slow.any():
+            return 0.0
+        return float(np.max(self.max_step[slow] / floor[slow])) * (1 + 1e-9) + 1
 
     def _least(self, J: np.ndarray, e: np.ndarray, d0: np.ndarray | None, damped: bool | None = None):
         """argmin |dq - d0| under J dq = e (damped least squares when damped): (dq, sigma_min, damped)."""
