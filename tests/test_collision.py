@@ -12,7 +12,8 @@ import pytest
 import yaml
 
 import pmke
-from pmke.model.collision import clearance, near_gradients
+from pmke.model.collision import clearance
+from pmke.model.near import near_gradients
 from pmke.planners.motion import Motion
 from pmke.planners.penalty import ClearancePenalty
 

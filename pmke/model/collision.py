@@ -395,17 +395,3 @@ def avoided(model) -> CollisionModel | None:
     """The model's collision model when its planners are to avoid collisions, else None."""
     cm = getattr(model, "collision", None)
     return cm if cm is not None and cm.avoided else None
-
-
-def near_gradients(model, q: np.ndarray, below: float) -> tuple[np.ndarray, np.ndarray]:
-    """The distances (m) of the pairs of ``model.collision`` nearer than ``below`` at joints ``q``, and their
-    gradients with respect to the joints, (k, nv): a free base's motion with them included."""
-    cm = model.collision
-    qpin = model.geometry_configuration(q)
-    d = cm.distances(qpin)
-    near = np.flatnonzero(d < below)
-    if not near.size:
-        return np.zeros(0), np.zeros((0, model.nv))
-    A = cm.gradients(qpin, near)
-    S = model.geometry_velocity_map(q)
-    return d[near], (A if S is None else A @ S)

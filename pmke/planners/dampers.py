@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from pmke.model.collision import near_gradients
+from pmke.model.near import near_gradients
 from pmke.planners.qp import at_least, equal, solve_qp
 
 Tracker = Any  # a pmke.planners.tracker.Tracker (its robot, collision, dt and threshold are read)
@@ -23,7 +23,7 @@ def dampers(tracker: Tracker, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np
     """Rows ``A`` (k, n) and bounds ``b`` (k,) of the dampers ``A dq >= b`` at ``q``, and the pairs' distances
     ``d`` (k,, m); none when nothing is near."""
     s = tracker.collision.settings
-    d, A = near_gradients(tracker.robot, q, s.margin + s.influence)
+    d, A = near_gradients(tracker.robot, q, s.margin + s.influence, tracker.near)
     return A, -s.damper_speed * tracker.dt * (d - s.margin) / s.influence, d
 
 

@@ -26,7 +26,7 @@ from collections.abc import Callable
 import numpy as np
 
 from pmke.costs.dynamic import TorqueCost, TorqueRateDerivatives, sample_terms, sample_torques
-from pmke.model.collision import near_gradients
+from pmke.model.near import near_gradients
 
 MARGIN = 1e-3
 ACCEL_MARGIN = 1e-2

@@ -79,6 +79,7 @@ from scipy.linalg import solve_triangular
 from pmke.model.collision import avoided
 from pmke.model.inertia_bound import mass_diagonal_bound
 from pmke.model.interface import ArmModel
+from pmke.model.near import NearCache
 from pmke.planners.dampers import avoid
 from pmke.planners.effort import keep_effort
 
@@ -117,6 +118,7 @@ class Tracker:
         self.max_step = robot.velocity_limit * dt if dt else np.full(robot.nv, np.inf)
         self.max_change = robot.acceleration_limit * dt**2 if dt else np.full(robot.nv, np.inf)
         self.dt, self.collision = dt, avoided(robot) if dt else None
+        self.near = NearCache()  # this loop's last distances: most steps need no new ones
         self._all_finite_change = bool(np.all(np.isfinite(self.max_change)))
         self.steering_change = None if steering_brake is None else self.max_change * steering_brake
         self.effort = robot.effort_limit if dt and np.any(np.isfinite(robot.effort_limit)) else None

@@ -1,0 +1,51 @@
+"""Which collision pairs are near an arm's configuration, and their distances' gradients: the rows of the IK
+step's dampers (:mod:`pmke.planners.dampers`) and of the windows' clearance penalty (:mod:`pmke.planners.penalty`).
+
+A tracking loop asks at every IK step, and mostly nothing is near. :class:`NearCache` keeps the distances
+last computed, at ``q_ref``; by :meth:`pmke.model.collision.CollisionModel.step_bound` no pair's distance can
+have fallen by more than ``B(q_ref, q)`` on the way to ``q`` (m), so where ``d_ref - B(q_ref, q)`` keeps every
+pair at or beyond the distance asked about, nothing is near and coal is not called: the same answer for less.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+class NearCache:
+    """The distances (m) of every pair at the last model configuration they were computed at (one per tracking
+    loop: a cache is state, so threads do not share one)."""
+
+    def __init__(self) -> None:
+        self.q_ref: np.ndarray | None = None
+        self.d_ref = np.zeros(0)
+
+    def none_near(self, cm, qpin: np.ndarray, below: float) -> bool:  # noqa: ANN001 - a CollisionModel
+        """Whether every pair is surely at least ``below`` away at ``qpin``."""
+        if self.q_ref is None or len(self.q_ref) != len(qpin):
+            return False
+        return bool(np.min(self.d_ref - cm.step_bound(self.q_ref, qpin), initial=np.inf) >= below)
+
+    def seen(self, qpin: np.ndarray, d: np.ndarray) -> None:
+        self.q_ref, self.d_ref = qpin.copy(), d
+
+
+def near_gradients(model, q: np.ndarray, below: float, cache: NearCache | None = None  # noqa: ANN001
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """The distances (m) of the pairs of ``model.collision`` nearer than ``below`` at joints ``q``, and their
+    gradients with respect to the joints, (k, nv): a free base's motion with them included. ``cache``: skip
+    coal where it shows nothing can be near (fixed bases only: a free base's pose is not the joints')."""
+    cm = model.collision
+    qpin = model.geometry_configuration(q)
+    use = cache is not None and model.free_base is None
+    if use and cache.none_near(cm, qpin, below):
+        return np.zeros(0), np.zeros((0, model.nv))
+    d = cm.distances(qpin)
+    if use:
+        cache.seen(qpin, d)
+    near = np.flatnonzero(d < below)
+    if not near.size:
+        return np.zeros(0), np.zeros((0, model.nv))
+    A = cm.gradients(qpin, near)
+    S = model.geometry_velocity_map(q)
+    return d[near], (A if S is None else A @ S)
