@@ -26,7 +26,7 @@ from collections.abc import Callable
 import numpy as np
 
 from pmke.costs.dynamic import TorqueCost, TorqueRateDerivatives, sample_terms, sample_torques
-from pmke.model.near import near_gradients
+from pmke.model.near import NearCache, near_gradients
 
 MARGIN = 1e-3
 ACCEL_MARGIN = 1e-2
@@ -122,6 +122,22 @@ class ClearancePenalty:
         self.model, self.cm, self.bases = model, collision, bases
         self.reach = collision.margin if reach is None else reach
         self.weight = 0.0
+        self._near: list[NearCache] = []  # sample i's last distances (fixed bases: pmke.model.near)
+
+    def _caches(self, Q: np.ndarray) -> list[NearCache] | None:
+        """One cache a sample 1..N where the model's own configuration places the geometry, else None."""
+        if self.bases is not None or self.model.free_base is not None:
+            return None
+        if len(self._near) != len(Q) - 1:
+            self._near = [NearCache() for _ in Q[1:]]
+        return self._near
+
+    def _none_near(self, Q: np.ndarray) -> bool:
+        """Whether no sample can have a pair nearer than ``reach`` (then the penalty and its terms are 0)."""
+        caches = self._caches(Q)
+        return caches is not None and all(
+            c.none_near(self.cm, self.model.geometry_configuration(q), self.reach) for c, q in zip(caches, Q[1:],
+                                                                                                   strict=True))
 
     def _configurations(self, Q: np.ndarray) -> list[np.ndarray]:
         if self.bases is None:
@@ -129,22 +145,30 @@ class ClearancePenalty:
         return [self.model.geometry_configuration(q, b) for q, b in zip(Q[1:], self.bases(Q)[1:], strict=True)]
 
     def _distances(self, Q: np.ndarray) -> np.ndarray:
-        return np.array([self.cm.distances(qpin) for qpin in self._configurations(Q)])
+        configurations = self._configurations(Q)
+        d = np.array([self.cm.distances(qpin) for qpin in configurations])
+        for c, qpin, di in zip(self._caches(Q) or (), configurations, d, strict=False):
+            c.seen(qpin, di)
+        return d
 
     def value(self, Q: np.ndarray) -> float:
+        if self._none_near(Q):
+            return 0.0
         short = np.maximum(self.reach - self._distances(Q), 0.0)
         return 0.5 * self.weight * float(np.sum(short**2))
 
     def violation(self, Q: np.ndarray) -> float:
         """The deepest penetration at a sample, m (0 where nothing touches)."""
-        return float(max(0.0, -np.min(self._distances(Q)))) if len(Q) > 1 else 0.0
+        if len(Q) < 2 or (self.reach >= 0 and self._none_near(Q)):
+            return 0.0
+        return float(max(0.0, -np.min(self._distances(Q))))
 
     def add_terms(self, Q: np.ndarray, g: np.ndarray, Hd: np.ndarray) -> float:
         """Add the penalty's gradient and Gauss-Newton diagonal blocks for samples 1..N in place; returns its
         value (:meth:`value`, from the same distances: one query a sample)."""
-        total = 0.0
+        total, caches = 0.0, self._caches(Q)
         for i, q in enumerate(Q[1:], start=1):
-            d, A = near_gradients(self.model, q, self.reach)
+            d, A = near_gradients(self.model, q, self.reach, caches[i - 1] if caches else None)
             if d.size:
                 g[i] -= self.weight * (self.reach - d) @ A
                 Hd[i] += self.weight * A.T @ A
