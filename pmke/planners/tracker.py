@@ -291,6 +291,20 @@ class Tracker:
                 break
         return np.clip(dq, lo, hi)
 
+    def _solve_in_box(self, q: np.ndarray, J: np.ndarray, e: np.ndarray, dq0: np.ndarray | None,
+                      W: np.ndarray | None, lo: np.ndarray, hi: np.ndarray, dq_prev: np.ndarray | None,
+                      steps_left: int | None) -> tuple[np.ndarray, float, bool, np.ndarray, np.ndarray]:
+        """:meth:`solve` in the box (lo, hi), narrowed to the effort's slower braking to rest where that binds
+        and the task can still be met in it: (dq, sigma_min, damped?, the box kept)."""
+        stop = self._effort_stop(q, steps_left)
+        if stop is not None:
+            elo, ehi = self.step_bounds(q, dq_prev, steps_left, stop)
+            if not (np.array_equal(elo, lo) and np.array_equal(ehi, hi)):  # else it does not bind: one solve
+                dq, smin, damped = self.solve(J, e, dq0, elo, ehi, W)
+                if np.max(np.abs(J @ dq - e)) <= _TASK_SLACK * max(np.max(np.abs(e)), 1e-9):
+                    return dq, smin, damped, elo, ehi
+        return (*self.solve(J, e, dq0, lo, hi, W), lo, hi)
+
     def step(self, q: np.ndarray, x_next: np.ndarray, dq0: np.ndarray | None = None,
              dq_prev: np.ndarray | None = None, steps_left: int | None = None) -> StepResult:
         """One IK step from ``q`` to the configuration that reaches ``x_next``.
@@ -307,16 +321,7 @@ class Tracker:
         if dq0 is not None and self.steering_change is not None:
             slo, shi = self.steering_bounds(q)
             dq0 = np.minimum(np.maximum(dq0, slo), shi)
-        stop = self._effort_stop(q, steps_left)
-        if stop is not None:  # the effort's slower braking to rest, as long as the task can still be met in it
-            elo, ehi = self.step_bounds(q, dq_prev, steps_left, stop)
-            dq, smin, damped = self.solve(J, e, dq0, elo, ehi, W)
-            if np.max(np.abs(J @ dq - e)) <= _TASK_SLACK * max(np.max(np.abs(e)), 1e-9):
-                lo, hi = elo, ehi
-            else:
-                stop = None
-        if stop is None:
-            dq, smin, damped = self.solve(J, e, dq0, lo, hi, W)
+        dq, smin, damped, lo, hi = self._solve_in_box(q, J, e, dq0, W, lo, hi, dq_prev, steps_left)
         relaxed = False
         if self.collision is not None:
             dq, relaxed = avoid(self, q, J, e, dq0, lo, hi, W, dq, damped)
