@@ -119,6 +119,7 @@ class Tracker:
         self.max_change = robot.acceleration_limit * dt**2 if dt else np.full(robot.nv, np.inf)
         self.dt, self.collision = dt, avoided(robot) if dt else None
         self.near = NearCache()  # this loop's last distances: most steps need no new ones
+        self._factor: tuple[np.ndarray | None, np.ndarray | None] = (None, None)  # the last W and its Cholesky factor
         self._all_finite_change = bool(np.all(np.isfinite(self.max_change)))
         self.steering_change = None if steering_brake is None else self.max_change * steering_brake
         self.effort = robot.effort_limit if dt and np.any(np.isfinite(robot.effort_limit)) else None
@@ -230,7 +231,9 @@ class Tracker:
         """:meth:`_least` in the metric W: argmin (dq - d0)^T W (dq - d0) under J dq = e."""
         if W is None:
             return self._least(J, e, d0, damped)
-        L = np.linalg.cholesky(W / np.mean(np.diag(W)))
+        if self._factor[0] is not W:  # a step's solve and its correction share W(q): one factorisation
+            self._factor = (W, np.linalg.cholesky(W / np.mean(np.diag(W))))
+        L = self._factor[1]
         Jt = _triangular(L, J.T, lower=True).T  # J L^-T
         u0 = None if d0 is None else L.T @ d0
         if damped is None:  # decided on J itself, as for the Euclidean step
