@@ -271,10 +271,7 @@ class _Worker:
         pred.pred, pred.solve_here, pred.times_ms, pred.messages = cached, True, list(pred.times_ms), \
             list(pred.messages)
         loop = TrackingLoop(robot, owner.q_init, owner.dt, self.tracker, owner.n_steps, pred.secondary)
-        loop.q[: j + 1], loop.qd[:j], loop.i = q, qd, j
-        if loop.floating:  # the worker's own arm, anchored where the tick's is
-            loop.model = robot.free_base.at_start(owner.q_init).moved(model.q_anchor, model.b_anchor)
-            loop.tracker = self.tracker.on(loop.model)
+        loop.resume(q, qd, model)  # on the worker's own arm, anchored where the tick's is
         for k in range(j, i):
             loop.step(owner.path.sample((k + 1) * owner.dt)[0][0])
         pred._update(i * owner.dt, loop.q[i], loop.qd[:i], loop.model)

@@ -111,6 +111,16 @@ class TrackingLoop:
         self.model, self.tracker = model, tracker
         self.singular_time: float | None = None
 
+    def resume(self, q: np.ndarray, qd: np.ndarray, anchored: ArmModel | None = None) -> None:
+        """Go on from step j = len(q) - 1 of a motion made elsewhere: ``q`` (j + 1, n) and ``qd`` (j, n) so far
+        (the other records before j stay unset); on a free base ``anchored`` is that motion's model at q_j,
+        whose anchor this loop's own model takes."""
+        j = len(q) - 1
+        self.q[: j + 1], self.qd[:j], self.i = q, qd, j
+        if self.floating:
+            self.model = self.model.moved(anchored.q_anchor, anchored.b_anchor)
+            self.tracker = self.tracker.on(self.model)
+
     def step(self, x_next: np.ndarray) -> StepResult:
         """IK step i (the next one) toward ``x_next``, the task vector at t_{i+1}."""
         i, q, qd, model, dt = self.i, self.q, self.qd, self.model, self.dt
