@@ -12,7 +12,7 @@ import pytest
 import yaml
 
 import pmke
-from pmke.model.collision import clearance
+from pmke.model.clearance import clearance
 from pmke.model.near import near_gradients
 from pmke.planners.motion import Motion
 from pmke.planners.penalty import ClearancePenalty

@@ -17,7 +17,7 @@ from pmke.costs import COSTS, integral, rates
 from pmke.evaluate.effort import peak_torque
 from pmke.evaluate.reactions import base_metrics
 from pmke.evaluate.validate import accelerations
-from pmke.model.collision import Clearance, clearance
+from pmke.model.clearance import Clearance, clearance
 from pmke.model.interface import ArmModel
 from pmke.planners.motion import Motion
 
@@ -58,7 +58,7 @@ def orientation_error(motion: Motion) -> float:
 
 
 def clearance_of(model: ArmModel, motion: Motion) -> Clearance | None:
-    """The motion's signed distances (:func:`pmke.model.collision.clearance`), None when the model checks no pair."""
+    """The motion's signed distances (:func:`pmke.model.clearance.clearance`), None when the model checks no pair."""
     cm = getattr(model, "collision", None)
     if cm is None:
         return None

@@ -12,7 +12,7 @@ A motion is ``ok`` when it
   at rest: no step faster than ``acceleration_limit dt``;
 - asks no joint for more torque than its effort limit (:mod:`pmke.evaluate.effort`);
 - touches nothing: with collision geometry, no pair's signed distance falls below 0 at a sample
-  or between two (:func:`pmke.model.collision.clearance`);
+  or between two (:func:`pmke.model.clearance.clearance`);
 - and its planner reported no trouble of its own (a failed window, a time limit).
 
 Otherwise its ``status`` names the first problem, in this order: ``numerical_error``,
