@@ -4,10 +4,12 @@ step, the window's clearance penalty with and without it, and the triangular sol
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 from scipy.linalg import solve_triangular
 
 import pmke
+from pmke.model.collision import CollisionSettings, Obstacle, collision_model
 from pmke.model.near import NearCache, near_gradients
 from pmke.planners.penalty import ClearancePenalty
 from pmke.planners.tracker import _triangular
@@ -85,3 +87,48 @@ def test_the_triangular_solve_is_scipys_to_the_bit(n, m):
     assert np.array_equal(_triangular(L.T, u, lower=False), solve_triangular(L.T, u, lower=False))
     with pytest.raises(np.linalg.LinAlgError):
         _triangular(np.zeros((n, n)), u, lower=True)
+
+
+_INERTIAL = '<inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>'
+_REVOLUTE = '<axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="10" velocity="1"/>'
+# a turntable carrying a 3 m slide with a ball on it: the slide's travel is the ball's lever about the turntable
+SLIDE = f"""<robot name="slide"><link name="base"/><link name="l1">{_INERTIAL}</link>
+<link name="l2">{_INERTIAL}<collision><geometry><sphere radius="0.05"/></geometry></collision></link>
+<link name="l3">{_INERTIAL}</link>
+<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>{_REVOLUTE}</joint>
+<joint name="j2" type="prismatic"><parent link="l1"/><child link="l2"/><axis xyz="1 0 0"/>
+<limit lower="0" upper="3" effort="10" velocity="1"/></joint>
+<joint name="j3" type="revolute"><parent link="l2"/><child link="l3"/><origin xyz="0.1 0 0"/>{_REVOLUTE}</joint>
+</robot>"""
+# two fingers, the second a mimic of the first turning the other way
+MIMIC = f"""<robot name="mimic"><link name="base"/><link name="l1">{_INERTIAL}</link>
+<link name="f1">{_INERTIAL}<collision><origin xyz="0.2 0 0"/><geometry><box size="0.05 0.05 0.05"/></geometry>
+</collision></link>
+<link name="f2">{_INERTIAL}<collision><origin xyz="0.2 0 0"/><geometry><box size="0.05 0.05 0.05"/></geometry>
+</collision></link>
+<joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>{_REVOLUTE}</joint>
+<joint name="a" type="revolute"><parent link="l1"/><child link="f1"/><origin xyz="1 0 0"/>{_REVOLUTE}</joint>
+<joint name="b" type="revolute"><parent link="l1"/><child link="f2"/><origin xyz="1 0 0.3"/>{_REVOLUTE}
+<mimic joint="a" multiplier="-1"/></joint></robot>"""
+
+
+@pytest.mark.parametrize("urdf,ball", [(SLIDE, [3 * np.cos(0.3), 3 * np.sin(0.3), 0.0]),
+                                       (MIMIC, [1 + 0.2 * np.cos(-0.5), 0.2 * np.sin(-0.5), 0.3])])
+def test_the_step_bound_holds_on_a_slide_and_a_mimic_finger_so_no_near_pair_is_skipped(tmp_path, urdf, ball):
+    """coal's distances between random configuration pairs never fall by more than the bound (the slide's
+    travel and the mimic's primary count), and a cache seeded far away does not skip a contact."""
+    (tmp_path / "arm.urdf").write_text(urdf)
+    robot = pmke.load_robot(str(tmp_path / "arm.urdf"), task="xy")
+    obstacle = Obstacle("ball", "sphere", (0.05,), pin.SE3(np.eye(3), np.array(ball)))
+    robot.collision = cm = collision_model(robot, CollisionSettings(self_collision=False), (obstacle,))
+    rng = np.random.default_rng(5)
+    for _ in range(300):
+        p0, p1 = (robot.geometry_configuration(rng.uniform(robot.lower, robot.upper)) for _ in range(2))
+        assert np.all(cm.distances(p0) - cm.distances(p1) <= cm.step_bound(p0, p1) + 1e-9)
+    touching = next(q for q in (rng.uniform(robot.lower, robot.upper) for _ in range(100000))
+                    if cm.distances(robot.geometry_configuration(q)).min() < 0)
+    cache = NearCache()
+    start = robot.geometry_configuration(np.zeros(robot.nv))
+    cache.seen(start, cm.distances(start))
+    d, _ = near_gradients(robot, touching, 0.05, cache)
+    assert d.size and d.min() < 0

@@ -135,6 +135,7 @@ class CollisionModel:
         self.pairs = np.array([[p.first, p.second] for p in geom.collisionPairs], int).reshape(-1, 2)
         self.names = [(self.body[a], self.body[b]) for a, b in self.pairs]
         self._reach = _reach_coefficients(pmodel, geom)
+        self._unbounded = not np.all(np.isfinite(self._reach))
 
     @property
     def margin(self) -> float:
@@ -189,7 +190,11 @@ class CollisionModel:
         configurations) along Pinocchio's interpolation: the sum of the two bodies' largest point displacements,
         ``sum_k |dv_k| (R_k + 1)`` with ``R_k`` the farthest any point of the body can be from joint k."""
         dv = np.abs(pin.difference(self.pmodel, q0, q1))
-        move = self._reach @ dv
+        if self._unbounded:  # an endless slide: inf where it is carried and moved, inf * 0 = 0 where not
+            with np.errstate(invalid="ignore"):
+                move = np.nansum(self._reach * dv, axis=1)
+        else:
+            move = self._reach @ dv
         return move[self.pairs[:, 0]] + move[self.pairs[:, 1]]
 
 
@@ -203,10 +208,14 @@ def body_name(pmodel: pin.Model, g: pin.GeometryObject) -> str:
 def _reach_coefficients(pmodel: pin.Model, geom: pin.GeometryModel) -> np.ndarray:
     """(n objects, nv): ``R_k + 1`` for each velocity coordinate k that moves the object, else 0.
 
-    ``R_k``: the joint placements' lengths from joint k out to the object's joint, plus the object's
-    offset and bounding radius; a configuration-independent bound on any of its points' distance from k.
+    ``R_k``: the joint placements' lengths from joint k out to the object's joint, plus the travel of any
+    sliding joint on the way (it carries the object farther out) and the object's offset and bounding
+    radius; a configuration-independent bound on any of its points' distance from k. A mimic joint moves
+    with its primary at ``|scaling|`` times its speed, so its share goes on the primary's coordinate. A
+    sliding joint without finite travel gives inf (no bound).
     """
     out = np.zeros((len(geom.geometryObjects), pmodel.nv))
+    primary = dict(zip(pmodel.mimicking_joints, pmodel.mimicked_joints, strict=True))
     for i, g in enumerate(geom.geometryObjects):
         g.geometry.computeLocalAABB()
         radius = float(g.geometry.aabb_radius) + float(np.linalg.norm(g.geometry.aabb_center))
@@ -216,10 +225,24 @@ def _reach_coefficients(pmodel: pin.Model, geom: pin.GeometryModel) -> np.ndarra
         j = g.parentJoint
         while j > 0:
             jm = pmodel.joints[j]
-            out[i, jm.idx_v: jm.idx_v + jm.nv] = reach + 1.0
-            reach += float(np.linalg.norm(pmodel.jointPlacements[j].translation))
+            if j in primary:
+                out[i, pmodel.joints[primary[j]].idx_v] += abs(jm.extract().scaling) * (reach + 1.0)
+            else:
+                out[i, jm.idx_v: jm.idx_v + jm.nv] += reach + 1.0
+            reach += float(np.linalg.norm(pmodel.jointPlacements[j].translation)) + _travel(pmodel, j)
             j = pmodel.parents[j]
     return out
+
+
+_SLIDING = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
+
+
+def _travel(pmodel: pin.Model, j: int) -> float:
+    """How far a sliding joint can carry its child from its origin (m); 0 for any other joint."""
+    if pmodel.joints[j].shortname() not in _SLIDING:
+        return 0.0
+    iq = pmodel.joints[j].idx_q
+    return max(abs(float(pmodel.lowerPositionLimit[iq])), abs(float(pmodel.upperPositionLimit[iq])))
 
 
 def build_pairs(pmodel: pin.Model, geom: pin.GeometryModel, settings: CollisionSettings,
