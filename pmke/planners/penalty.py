@@ -122,15 +122,16 @@ class ClearancePenalty:
         self.model, self.cm, self.bases = model, collision, bases
         self.reach = collision.margin if reach is None else reach
         self.weight = 0.0
-        self._near: list[NearCache] = []  # sample i's last distances (fixed bases: pmke.model.near)
+        self._near: dict[str, list[NearCache]] = {}  # per point set, sample i's last distances (pmke.model.near)
 
-    def _caches(self, Q: np.ndarray) -> list[NearCache] | None:
-        """One cache a sample 1..N where the model's own configuration places the geometry, else None."""
+    def _caches(self, Q: np.ndarray, points: str = "samples") -> list[NearCache] | None:
+        """One cache a sample 1..N of the point set ``points`` (a window asks at its samples and at its
+        spline's mid-spans) where the model's own configuration places the geometry, else None."""
         if self.bases is not None or self.model.free_base is not None:
             return None
-        if len(self._near) != len(Q) - 1:
-            self._near = [NearCache() for _ in Q[1:]]
-        return self._near
+        if len(self._near.get(points, ())) != len(Q) - 1:
+            self._near[points] = [NearCache() for _ in Q[1:]]
+        return self._near[points]
 
     def _none_near(self, Q: np.ndarray) -> bool:
         """Whether no sample can have a pair nearer than ``reach`` (then the penalty and its terms are 0)."""
@@ -163,10 +164,11 @@ class ClearancePenalty:
             return 0.0
         return float(max(0.0, -np.min(self._distances(Q))))
 
-    def add_terms(self, Q: np.ndarray, g: np.ndarray, Hd: np.ndarray) -> float:
+    def add_terms(self, Q: np.ndarray, g: np.ndarray, Hd: np.ndarray, points: str = "samples") -> float:
         """Add the penalty's gradient and Gauss-Newton diagonal blocks for samples 1..N in place; returns its
-        value (:meth:`value`, from the same distances: one query a sample)."""
-        total, caches = 0.0, self._caches(Q)
+        value (:meth:`value`, from the same distances: one query a sample). ``points`` names the point set,
+        for the caches."""
+        total, caches = 0.0, self._caches(Q, points)
         for i, q in enumerate(Q[1:], start=1):
             d, A = near_gradients(self.model, q, self.reach, caches[i - 1] if caches else None)
             if d.size:

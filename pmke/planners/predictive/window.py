@@ -106,7 +106,7 @@ class WindowProblem:
         value = c.add_terms(Q, g, Hd)
         M = np.vstack([Q[0], Wk @ Q + np.outer(wv, self.ends["v_before"]) + np.outer(wa, self.a0)])
         gm, Hm = np.zeros_like(M), np.zeros((len(M), self.n, self.n))
-        value += c.add_terms(M, gm, Hm)
+        value += c.add_terms(M, gm, Hm, points="midspans")
         g += Wk.T @ gm[1:]
         Hd += np.einsum("kj,kab->jab", Wk**2, Hm[1:])  # the blocks of the Gauss-Newton Hessian's diagonal
         return value
