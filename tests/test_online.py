@@ -14,11 +14,11 @@ import pmke
 from pmke.online import Controller, StreamError
 from pmke.online.controller import _Worker
 
-from helpers import ARMS, PAPER, SPACE
+from helpers import ARMS, PAPER, space_config
 
 
 def _path(config):
-    cfg = pmke.load_config(config)
+    cfg = config if isinstance(config, pmke.Config) else pmke.load_config(config)
     t = np.arange(cfg.path.steps(cfg.dt) + 1) * cfg.dt
     return cfg, t, cfg.path.sample(t)[0]
 
@@ -33,8 +33,10 @@ def _stream(ctrl: Controller, t, x, upto: float = np.inf) -> list:
 @pytest.mark.parametrize("config,planner", [
     (PAPER / "sim1.yaml", "lsv"), (PAPER / "sim1.yaml", "wpinv"), (PAPER / "sim1.yaml", "pmke"),
     (PAPER / "sim1.yaml", "pmke_paper"), (ARMS / "panda_line.yaml", "lsv"), (ARMS / "panda_line.yaml", "wpinv"),
-    (ARMS / "panda_line.yaml", "pmke"), (ARMS / "panda_line.yaml", "pmke_paper"), (SPACE / "sim2_free.yaml", "pmke")])
+    (ARMS / "panda_line.yaml", "pmke"), (ARMS / "panda_line.yaml", "pmke_paper"), ("sim2_free small", "pmke")])
 def test_the_stream_is_batch_planning_when_no_window_is_late(config, planner):
+    if config == "sim2_free small":  # a free base, on 200 IK steps: the same claim on any path
+        config = space_config("sim2_free", small=True)
     _, t, x = _path(config)
     batch = pmke.plan(config, planner).motion
     with Controller(config, planner) as ctrl:
