@@ -290,6 +290,7 @@ def test_base_orientation_stays_a_unit_rotation(name):
 def test_the_echoed_free_base_config_reproduces_the_run(base):
     raw = _space_raw()
     raw["robot"]["base"] = base
+    raw["planner"]["dt"] = 0.05  # 200 IK steps: the echo either reproduces the run or not, on any length
     r = pmke.plan(pmke.config_from_dict(raw), "lsv")
     again = pmke.plan(pmke.config_from_dict({k: v for k, v in r.config.items() if k != "steps"}), "lsv")
     np.testing.assert_array_equal(again.motion.q, r.motion.q)
