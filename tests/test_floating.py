@@ -134,14 +134,16 @@ def _free_run(tmp_path, edit, name: str = "sim1_free"):
     return path
 
 
-# In the default suite: every planner on the planar base, LSV on the free-flyer; the rest in the slow set.
-MOMENTUM = [pytest.param(n, p, id=f"{p}-{n}", marks=() if n == "sim1_free" or (n, p) == ("panda_free", "lsv")
-                         else pytest.mark.slow) for n in CONFIGS for p in FREE_PLANNERS]
+# In the default suite, on 200 IK steps: every planner on the planar base, LSV on the free-flyer; the rest,
+# full length, in the slow set.
+MOMENTUM = [pytest.param(n, p, quick, id=f"{p}-{n}", marks=() if quick else pytest.mark.slow)
+            for n in CONFIGS for p in FREE_PLANNERS
+            for quick in [n == "sim1_free" or (n, p) == ("panda_free", "lsv")]]
 
 
-@pytest.mark.parametrize("name,planner", MOMENTUM)
-def test_momentum_is_conserved_and_the_centre_of_mass_stays(name, planner):
-    r = space_plan(name, planner)
+@pytest.mark.parametrize("name,planner,small", MOMENTUM)
+def test_momentum_is_conserved_and_the_centre_of_mass_stays(name, planner, small):
+    r = space_plan(name, planner, small)
     assert r.ok, r.status_reason
     robot, m = space_config(name).robot, r.motion
     # the planner's base twist G(q) qd against Pinocchio's centroidal momentum, at every sample
