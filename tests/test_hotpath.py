@@ -61,7 +61,7 @@ def test_the_clearance_penalty_with_its_caches_is_the_penalty_without_them():
     robot, walk = _panda_walk(600)
     other = _panda_walk(600)[0]  # its own collision data: coal's answers depend on its last query in their last bits
     cached, plain = ClearancePenalty(robot, robot.collision, reach=0.05), ClearancePenalty(other, other.collision, 0.05)
-    plain._caches = lambda Q: None  # the penalty as it was: coal at every sample
+    plain._caches = lambda Q, points="samples": None  # the penalty as it was: coal at every sample
     cached.weight = plain.weight = 10.0
     nonzero = 0
     for start in range(0, len(walk) - 6, 7):
