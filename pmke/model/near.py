@@ -26,7 +26,8 @@ class NearCache:
         """Whether every pair is surely at least ``below`` away at ``qpin``."""
         if self.q_ref is None or len(self.q_ref) != len(qpin):
             return False
-        return bool(np.min(self.d_ref - cm.step_bound(self.q_ref, qpin), initial=np.inf) >= below)
+        lower = self.d_ref - cm.step_bound(self.q_ref, qpin)
+        return not lower.size or bool(lower.min() >= below)  # the method: np.min's wrapper costs more here
 
     def seen(self, qpin: np.ndarray, d: np.ndarray) -> None:
         self.q_ref, self.d_ref = qpin.copy(), d

@@ -46,7 +46,7 @@ def keep_effort(tracker: Tracker, q: np.ndarray, J: np.ndarray, e: np.ndarray, d
     """``dq`` when its torques are within the effort limits; else the QP step of the module docstring."""
     limit = tracker.effort
     tau = step_torques(tracker, q, dq, dq_prev)
-    if np.all(np.abs(tau) <= limit):
+    if (np.abs(tau) <= limit).all():
         return dq
     dt, rows = tracker.dt, np.isfinite(limit)
     _, _, Tv, Ta = tracker.robot.torque_derivatives(q, dq / dt, (dq - dq_prev) / dt**2)

@@ -333,7 +333,7 @@ class Tracker:
         for _ in range(0 if relaxed else self.corrections):
             placement, J = robot.kinematics(robot.integrate(q, dq))
             e = robot.task_error(placement, x_next)
-            if np.max(np.abs(e)) < self.tol:
+            if np.abs(e).max() < self.tol:  # the method, not np.max: its wrapper costs more than 3 numbers
                 break
             dq = dq + self.solve(J, e, None, lo - dq, hi - dq, W)[0]
         return StepResult(robot.integrate(q, dq), x, smin, damped)
