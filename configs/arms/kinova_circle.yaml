@@ -13,3 +13,6 @@ path:
 planner:
   name: pmke
   dt: 0.01
+  # GLOBAL converges in about 40 s alone on a 2-core machine; with another run beside it, it reached the
+  # default 60 s limit and reported time_limit
+  global: {time_limit: 180}
