@@ -32,6 +32,7 @@ import numpy as np
 import pinocchio as pin
 
 from pmke.exceptions import ConfigError
+from pmke.model.inertia_bound import joint_travel
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 GJK_TOLERANCE = 1e-9  # m
@@ -229,20 +230,9 @@ def _reach_coefficients(pmodel: pin.Model, geom: pin.GeometryModel) -> np.ndarra
                 out[i, pmodel.joints[primary[j]].idx_v] += abs(jm.extract().scaling) * (reach + 1.0)
             else:
                 out[i, jm.idx_v: jm.idx_v + jm.nv] += reach + 1.0
-            reach += float(np.linalg.norm(pmodel.jointPlacements[j].translation)) + _travel(pmodel, j)
+            reach += float(np.linalg.norm(pmodel.jointPlacements[j].translation)) + joint_travel(pmodel, j)
             j = pmodel.parents[j]
     return out
-
-
-_SLIDING = {"JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned"}
-
-
-def _travel(pmodel: pin.Model, j: int) -> float:
-    """How far a sliding joint can carry its child from its origin (m); 0 for any other joint."""
-    if pmodel.joints[j].shortname() not in _SLIDING:
-        return 0.0
-    iq = pmodel.joints[j].idx_q
-    return max(abs(float(pmodel.lowerPositionLimit[iq])), abs(float(pmodel.upperPositionLimit[iq])))
 
 
 def build_pairs(pmodel: pin.Model, geom: pin.GeometryModel, settings: CollisionSettings,

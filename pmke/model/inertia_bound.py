@@ -36,12 +36,10 @@ def mass_diagonal_bound(model: pin.Model) -> np.ndarray | None:
     offset = np.zeros(model.njoints)  # joint i's origin from its parent's, at most (m)
     for i in range(1, model.njoints):
         offset[i] = np.linalg.norm(model.jointPlacements[i].translation)
-        if kinds[i - 1] in _PRISMATIC:
-            iq = model.joints[i].idx_q
-            travel = max(abs(model.lowerPositionLimit[iq]), abs(model.upperPositionLimit[iq]))
-            if not np.isfinite(travel):
-                return None
-            offset[i] += travel  # its own slide moves its children's origins, not the axis of a joint above
+        travel = joint_travel(model, i)
+        if not np.isfinite(travel):
+            return None
+        offset[i] += travel  # a slide moves its children's origins, not the axis of a joint above
     bound = np.zeros(model.nv)
     for j in range(1, model.njoints):
         total = 0.0
@@ -55,6 +53,15 @@ def mass_diagonal_bound(model: pin.Model) -> np.ndarray | None:
         iv = model.joints[j].idx_v
         bound[iv] = (total + model.armature[iv]) * (1 + _SLACK) + 1e-300
     return bound
+
+
+def joint_travel(model: pin.Model, j: int) -> float:
+    """How far joint j can carry its child from its origin, m: a sliding joint's largest |limit| (inf without
+    one); 0 for any other joint."""
+    if model.joints[j].shortname() not in _PRISMATIC:
+        return 0.0
+    iq = model.joints[j].idx_q
+    return max(abs(float(model.lowerPositionLimit[iq])), abs(float(model.upperPositionLimit[iq])))
 
 
 def _chain(model: pin.Model, j: int, k: int) -> list[int]:
