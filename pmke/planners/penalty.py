@@ -133,36 +133,38 @@ class ClearancePenalty:
             self._near[points] = [NearCache() for _ in Q[1:]]
         return self._near[points]
 
-    def _none_near(self, Q: np.ndarray) -> bool:
+    def _none_near(self, Q: np.ndarray, configurations: list[np.ndarray]) -> bool:
         """Whether no sample can have a pair nearer than ``reach`` (then the penalty and its terms are 0)."""
         caches = self._caches(Q)
-        return caches is not None and all(
-            c.none_near(self.cm, self.model.geometry_configuration(q), self.reach) for c, q in zip(caches, Q[1:],
-                                                                                                   strict=True))
+        return caches is not None and all(c.none_near(self.cm, qpin, self.reach)
+                                          for c, qpin in zip(caches, configurations, strict=True))
 
     def _configurations(self, Q: np.ndarray) -> list[np.ndarray]:
         if self.bases is None:
             return [self.model.geometry_configuration(q) for q in Q[1:]]
         return [self.model.geometry_configuration(q, b) for q, b in zip(Q[1:], self.bases(Q)[1:], strict=True)]
 
-    def _distances(self, Q: np.ndarray) -> np.ndarray:
-        configurations = self._configurations(Q)
+    def _distances(self, Q: np.ndarray, configurations: list[np.ndarray]) -> np.ndarray:
         d = np.array([self.cm.distances(qpin) for qpin in configurations])
         for c, qpin, di in zip(self._caches(Q) or (), configurations, d, strict=False):
             c.seen(qpin, di)
         return d
 
     def value(self, Q: np.ndarray) -> float:
-        if self._none_near(Q):
+        configurations = self._configurations(Q)
+        if self._none_near(Q, configurations):
             return 0.0
-        short = np.maximum(self.reach - self._distances(Q), 0.0)
+        short = np.maximum(self.reach - self._distances(Q, configurations), 0.0)
         return 0.5 * self.weight * float(np.sum(short**2))
 
     def violation(self, Q: np.ndarray) -> float:
         """The deepest penetration at a sample, m (0 where nothing touches)."""
-        if len(Q) < 2 or (self.reach >= 0 and self._none_near(Q)):
+        if len(Q) < 2:
             return 0.0
-        return float(max(0.0, -np.min(self._distances(Q))))
+        configurations = self._configurations(Q)
+        if self.reach >= 0 and self._none_near(Q, configurations):
+            return 0.0
+        return float(max(0.0, -np.min(self._distances(Q, configurations))))
 
     def add_terms(self, Q: np.ndarray, g: np.ndarray, Hd: np.ndarray, points: str = "samples") -> float:
         """Add the penalty's gradient and Gauss-Newton diagonal blocks for samples 1..N in place; returns its
