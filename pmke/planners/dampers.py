@@ -15,7 +15,7 @@ from typing import Any
 import numpy as np
 
 from pmke.model.near import near_gradients
-from pmke.planners.qp import at_least, equal, solve_qp
+from pmke.planners.qp import at_least, equal, solve_qp, step_metric
 
 Tracker = Any  # a pmke.planners.tracker.Tracker (its robot, collision, dt and threshold are read)
 
@@ -37,8 +37,7 @@ def avoid(tracker: Tracker, q: np.ndarray, J: np.ndarray, e: np.ndarray, dq0: np
     if not len(b) or np.all(A @ dq >= b - 1e-12):
         return dq, False
     n = len(dq)
-    Wn = np.eye(n) if W is None else W / np.mean(np.diag(W))
-    d0 = np.zeros(n) if dq0 is None else dq0
+    Wn, d0 = step_metric(W, dq0, n)
     if not damped:
         step = solve_qp(Wn, -Wn @ d0, lo, hi, equal(J, e), at_least(A, b))
         if step is None:  # the box leaves no room to slow the approach that much: as near as it allows

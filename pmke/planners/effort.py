@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from pmke.planners.dampers import dampers
-from pmke.planners.qp import Rows, at_least, equal, solve_qp
+from pmke.planners.qp import Rows, at_least, equal, solve_qp, step_metric
 
 Tracker = Any  # a pmke.planners.tracker.Tracker (its robot, dt, collision and effort are read)
 
@@ -54,8 +54,8 @@ def keep_effort(tracker: Tracker, q: np.ndarray, J: np.ndarray, e: np.ndarray, d
     room = EFFORT_TARGET * limit[rows]
     upper, lower = room - tau[rows] + D @ dq, -room - tau[rows] + D @ dq
     n = len(dq)
-    Wn = np.eye(n) if W is None else W / np.mean(np.diag(W))
-    f = -Wn @ (np.zeros(n) if dq0 is None else dq0)
+    Wn, d0 = step_metric(W, dq0, n)
+    f = -Wn @ d0
     A, b = (dampers(tracker, q)[:2] if tracker.collision is not None else (np.zeros((0, n)), np.zeros(0)))
     for kind in ("inequality", "soft"):  # soft: as near to the limits as the rest allows
         step = solve_qp(Wn, f, lo, hi, equal(J, e), at_least(A, b), Rows(D, lower, upper, kind))
