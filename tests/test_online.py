@@ -5,14 +5,13 @@ late by holding the worker, not by timing it."""
 
 from __future__ import annotations
 
-import threading
+import multiprocessing
 
 import numpy as np
 import pytest
 
 import pmke
-from pmke.online import Controller, StreamError
-from pmke.online.controller import _Worker
+from pmke.online import Controller, StreamError, workers
 
 from helpers import ARMS, PAPER, space_config
 
@@ -48,20 +47,21 @@ def test_the_stream_is_batch_planning_when_no_window_is_late(config, planner):
     assert motion.diagnostics["late_windows"] == 0
 
 
-def test_a_late_window_keeps_the_previous_spline_and_is_counted(monkeypatch):
+@pytest.mark.parametrize("background", ["process", "thread"])
+def test_a_late_window_keeps_the_previous_spline_and_is_counted(monkeypatch, background):
     """The worker held until the run's end: every window after the first is late (deadline passed), the
     ticks go on with the spline they have, and the motion is valid and never a NaN."""
     config = PAPER / "sim1.yaml"
     cfg, t, x = _path(config)
-    hold, replay = threading.Event(), _Worker._replay
+    hold, solve = multiprocessing.get_context("fork").Event(), workers.Solver.solve  # seen by a forked worker
 
-    def held(self, i, *state):
-        if i > 0:
+    def held(self, job):
+        if job.i > 0:
             hold.wait(timeout=60)
-        return replay(self, i, *state)
+        return solve(self, job)
 
-    monkeypatch.setattr(_Worker, "_replay", held)
-    with Controller(config, "pmke") as ctrl:
+    monkeypatch.setattr(workers.Solver, "solve", held)
+    with Controller(config, "pmke", background=background) as ctrl:
         for ti, xi in zip(t, x, strict=True):
             ctrl.push(ti, xi)
         commands = [ctrl.step(deadline=None if ctrl.loop.i == 0 else -np.inf) for _ in range(ctrl.n_steps)]
@@ -185,3 +185,90 @@ def test_a_model_and_typed_settings_stream_as_the_lower_api_plans():
         Controller(model=cfg.robot, q_init=cfg.q_init, duration=10.005, settings=settings)
     with pytest.raises(pmke.ConfigError, match="give a config, or a model"):
         Controller(model=cfg.robot)
+
+
+def test_a_ticks_single_target_reads_the_pushed_path_as_sample_does_to_the_bit():
+    from pmke.online.pushed import SNAP, PushedPath
+
+    rng = np.random.default_rng(3)
+    path = PushedPath(10.0, 3)
+    with pytest.raises(StreamError, match="samples from None"):
+        path.at(0.0)
+    path.push(0.0, rng.normal(size=3))
+    assert np.array_equal(path.at(0.0), path.sample(0.0)[0][0])
+    for t in np.cumsum(rng.uniform(1e-3, 0.05, 150)):
+        path.push(float(t), rng.normal(size=3))
+    ts = path._t[: path.count]
+    probes = np.concatenate([ts, ts + SNAP / 2, ts - SNAP / 2, ts + 3 * SNAP, rng.uniform(0, ts[-1], 300)])
+    for t in probes[(probes >= ts[0] - SNAP) & (probes <= ts[-1] + SNAP)]:
+        assert np.array_equal(path.at(float(t)), path.sample(float(t))[0][0]), t
+    with pytest.raises(StreamError, match="not at"):
+        path.at(float(ts[-1]) + 1e-6)
+
+
+def test_the_limit_status_is_numpys_isclose_to_the_limits_without_its_cost():
+    from pmke.online.controller import _near
+
+    rng = np.random.default_rng(4)
+    limit = np.concatenate([rng.uniform(-3, 3, 40), [np.inf, -np.inf, 0.0]])
+    tol = _near(limit)
+    for scale in (1e-10, 1e-8, 1e-6, 3e-5, 1e-4, 1.0):
+        q = np.where(np.isfinite(limit), limit, 0.0) + rng.normal(scale=scale, size=len(limit))
+        assert np.array_equal(np.abs(q - limit) <= tol, np.isclose(q, limit, atol=1e-9)), scale
+
+
+@pytest.mark.parametrize("config,planner", [(PAPER / "sim1.yaml", "pmke"), (ARMS / "panda_line.yaml", "pmke_paper")])
+def test_a_step_prepared_between_ticks_is_the_step_the_tick_would_compute(config, planner):
+    cfg, t, x = _path(config)
+    with Controller(config, planner) as at_tick:
+        expected = _stream(at_tick, t, x)
+    with Controller(config, planner) as ctrl:
+        for ti, xi in zip(t, x, strict=True):
+            ctrl.push(ti, xi)
+        got, prepared = [], 0
+        for _ in range(ctrl.n_steps):
+            prepared += ctrl.prepare()
+            got.append(ctrl.step())
+        assert ctrl.done and not ctrl.prepare()
+        motion = ctrl.motion()
+    every = ctrl.predictor.every if ctrl.predictor else ctrl.n_steps + 1
+    assert prepared >= ctrl.n_steps - ctrl.n_steps // every - 1  # every tick that installs no window
+    for a, b in zip(got, expected, strict=True):
+        assert a.t == b.t and a.status == b.status
+        assert np.array_equal(a.q, b.q) and np.array_equal(a.qd, b.qd) and np.array_equal(a.qdd, b.qdd)
+    assert motion.diagnostics["ticks"] == ctrl.n_steps and motion.diagnostics["late_windows"] == 0
+
+
+def test_a_step_whose_target_is_not_pushed_is_not_prepared_and_a_held_target_stays_the_ticks():
+    _, t, x = _path(PAPER / "sim1.yaml")
+    with Controller(PAPER / "sim1.yaml", "lsv") as ctrl, Controller(PAPER / "sim1.yaml", "lsv") as ref:
+        for c in (ctrl, ref):
+            for ti, xi in zip(t[:51], x[:51], strict=True):
+                c.push(ti, xi)
+        for _ in range(50):
+            assert ctrl.prepare()
+            ctrl.step(), ref.step()
+        assert not ctrl.prepare() and ctrl.counts()["ticks"] == 50  # t = 0.51 s is not there yet
+        held = ctrl.step()  # the tick computes it, holding the last sample, as without prepare
+        assert held.status == "degraded" and np.array_equal(held.q, ref.step().q)
+        for c in (ctrl, ref):
+            c.push(t[52], x[52])
+        assert ctrl.prepare() and np.array_equal(ctrl.step().q, ref.step().q)
+
+
+def test_a_worker_process_that_dies_leaves_its_windows_late_and_the_ticks_going():
+    config = PAPER / "sim1.yaml"
+    cfg, t, x = _path(config)
+    with Controller(config, "pmke", background="process") as ctrl:
+        for ti, xi in zip(t, x, strict=True):
+            ctrl.push(ti, xi)
+        for _ in range(120):  # two windows solved
+            ctrl.step()
+        ctrl._worker.proc.kill()
+        ctrl._worker.proc.join(timeout=30)
+        while not ctrl.done:
+            ctrl.step()  # no deadline: a tick that would wait for ever on a live worker
+        motion = ctrl.motion()
+    assert ctrl.late > 0 and motion.diagnostics["updates"] < pmke.plan(config, "pmke").motion.diagnostics["updates"]
+    result = pmke.api.judge(cfg, "pmke", motion, 0.0)
+    assert np.all(np.isfinite(motion.q)) and result.ok, result.status_reason

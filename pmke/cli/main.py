@@ -56,7 +56,7 @@ def _cmd_stream(args: argparse.Namespace) -> int:
     config.settings(name)  # an unknown planner, or settings that cannot hold, before any work
     out = Path(args.out) if args.out else Path("runs") / config.name / f"{name}-stream"
     check_destination(out)
-    run = run_stream(config, name, realtime=args.realtime, rate=args.rate)
+    run = run_stream(config, name, realtime=args.realtime, rate=args.rate, at_tick=args.at_tick)
     run.save(out)
     print(run.report())
     print(f"wrote {out}/result.json, {out}/motion.npz and {out}/latency.json")
@@ -192,6 +192,8 @@ def build_parser() -> argparse.ArgumentParser:
     st.add_argument("--realtime", action="store_true",
                     help="keep the ticks' wall-clock pace (default: as fast as it can)")
     st.add_argument("--rate", type=_rate, help="ticks per second of the pace (default: 1 / planner.dt)")
+    st.add_argument("--at-tick", action="store_true",
+                    help="compute each IK step in its tick, not in the gap before it once its target is there")
     st.add_argument("--out", help="output folder (default: runs/CONFIG/PLANNER-stream)")
     st.set_defaults(func=_cmd_stream)
 

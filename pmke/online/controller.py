@@ -5,12 +5,19 @@ once a tick gives the next IK step's ``q``, ``qd``, ``qdd`` (rad, rad/s, rad/s^2
 planner streams (LSV, WPINV, PMKE with either method), on any loadable arm, fixed or free-floating.
 
 **The window never runs in the tick.** PMKE's window for update tick i starts from the arm's state at
-t_i, which the ticks before i make. A worker thread starts ``lookahead`` s ahead: it replays the ticks
-from the current one to i on its own copy of the arm (its own Pinocchio data: the same arithmetic, so the
-same bits), solves the window there and hands the spline over whole. Tick i then installs it, or, when it
+t_i, which the ticks before i make. A worker (:mod:`pmke.online.workers`: a forked process, or a thread)
+starts it ``lookahead`` s ahead: it replays the ticks from the current one to i on its own arm (its own
+Pinocchio data: the same arithmetic, so the same bits), solves the window there and hands the spline over
+whole. Tick i then installs it, or, when it
 is not ready by the tick's deadline, goes on with the previous spline (the paper's rule for a failed
 update) and counts the window *late*. Without a deadline (a run as fast as it can, or a test) the tick
 waits: no window is late, and the streamed motion is batch ``pmke.plan``'s, to the bit.
+
+**The tick need not compute at all.** A step's command depends only on the arm's state, which the step
+before makes, and on its target: once the target is pushed (and at an update tick, once its window is
+solved) nothing the tick brings can change it. :meth:`Controller.prepare`, called in the gap after a tick,
+computes the next command then, and :meth:`Controller.step` hands it out at once: the same bits, with the
+tick's latency a read. A target that arrives only at its tick is computed in the tick, as without it.
 
 **A path that is not there yet.** A tick whose target (t_{i+1}) has not been pushed holds the last sample
 pushed (status ``degraded``, counted ``starved``). A window whose horizon reaches past the last sample is
@@ -20,10 +27,6 @@ windows. The limits and the rest at the end hold as in offline planning (the sam
 
 from __future__ import annotations
 
-import copy
-import queue
-import threading
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -34,10 +37,11 @@ from pmke.config.runfile import Config
 from pmke.exceptions import ConfigError, SettingsError
 from pmke.model.interface import ArmModel
 from pmke.online.pushed import SNAP, PushedPath, StreamError
+from pmke.online.workers import ProcessWorker, StreamPredictor, ThreadWorker, forks
 from pmke.planners import PLANNERS, TrackerSettings, make_planner
 from pmke.planners.base import TrackingLoop
 from pmke.planners.motion import Motion
-from pmke.planners.predictive.planner import PMKE, Predictor
+from pmke.planners.predictive.planner import PMKE
 from pmke.planners.settings import whole_multiple
 
 STREAMED = ("lsv", "wpinv", "pmke", "pmke_paper")
@@ -59,32 +63,8 @@ def _streams(name: str) -> None:
         raise ConfigError(f"planner: {name!r} does not stream; a controller runs {', '.join(STREAMED)}")
 
 
-class _StreamPredictor(Predictor):
-    """PMKE's predictor on pushed samples: windows cut at the last sample; on the tick thread, windows taken
-    from the worker (``solve_here`` False) instead of solved."""
-
-    def __init__(self, cfg, robot, path: PushedPath, owner: Controller | None) -> None:  # noqa: ANN001
-        super().__init__(cfg, robot, path)
-        self.owner, self.solve_here, self.short = owner, owner is None, 0
-
-    def _window_times(self, t0: float) -> np.ndarray:
-        times = super()._window_times(t0)
-        inside = times[times <= self.path.until + SNAP]
-        if len(inside) < len(times):
-            self.short += 1
-        return inside
-
-    def _update(self, t0: float, q: np.ndarray, qd_hist: np.ndarray, robot) -> None:  # noqa: ANN001
-        if self.path.until <= t0 + SNAP:  # no sample ahead to aim at: the spline goes on
-            return
-        if not self.solve_here:
-            done = self.owner.window_result(round(t0 / self.cfg.dt))
-            if done is not None:  # the worker's predictor after this window: its spline and its counts
-                self.spline, self.pred = done.spline, self.pred[:0]
-                self.times_ms, self.failed, self.messages = done.times_ms, done.failed, done.messages
-                self.short, self.clearance_dropped = done.short, done.clearance_dropped
-            return  # else late: the previous spline goes on
-        super()._update(t0, q, qd_hist, robot)
+def _near(limit: np.ndarray) -> np.ndarray:
+    return np.where(np.isfinite(limit), 1e-9 + 1e-5 * np.abs(limit), -1.0)
 
 
 class Controller:
@@ -97,13 +77,16 @@ class Controller:
         model, q_init, duration, settings: instead of a config, as the lower API takes them: any loaded arm
             (:func:`pmke.load_robot`, fixed or free base), its start (rad), T (s) and typed settings
             (:class:`pmke.PMKESettings` and the others; their ``dt`` is the tick's step).
-        background: solve PMKE's windows off the tick, in a worker thread on a copy of the arm (default True).
+        background: where PMKE's windows are solved: ``"process"`` (a worker process forked now, which owns the
+            arm as it is and never shares the interpreter lock with the tick), ``"thread"`` (a worker thread on
+            a copy of the arm), True (the default: a process on Linux, else a thread) or False (in the tick).
         lookahead: how far ahead of an update tick its window starts, s (default 0.1).
     """
 
     def __init__(self, config: Config | dict | str | Path | None = None, planner: str | None = None, *,
                  model: ArmModel | None = None, q_init: np.ndarray | None = None, duration: float | None = None,
-                 settings: TrackerSettings | None = None, background: bool = True, lookahead: float = 0.1) -> None:
+                 settings: TrackerSettings | None = None, background: bool | str = True,
+                 lookahead: float = 0.1) -> None:
         if config is not None:
             cfg = as_config(config)
             name = planner or cfg.planner
@@ -126,17 +109,24 @@ class Controller:
         self.duration = T
         self.path = PushedPath(T, robot.m)
         self.planner = make_planner(name, settings)
-        self.starved, self.late = 0, 0
+        self.starved, self.late, self.ticks = 0, 0, 0
+        self._prepared: Command | None = None  # the next tick's, made by prepare()
         self._deadline: float | None = None  # the current tick's (step's argument)
         self.predictor = None
         if isinstance(self.planner, PMKE):
-            self.predictor = _StreamPredictor(settings, robot, self.path, None)
+            self.predictor = StreamPredictor(settings, robot, self.path)
         secondary = self.predictor.secondary if self.predictor else None
         self.loop = TrackingLoop(robot, q0, self.dt, self.planner.tracker(robot), self.n_steps, secondary)
+        lo, hi = self.loop.tracker.lower, self.loop.tracker.upper
+        # np.isclose(q, limit, atol=1e-9) without its per-call cost; an infinite limit is never near
+        self._lo, self._hi, self._lo_tol, self._hi_tol = lo, hi, _near(lo), _near(hi)
         self._worker = None
+        if background not in (True, False, "process", "thread"):
+            raise ConfigError(f"background: {background!r} is not one of True, False, 'process', 'thread'")
         if background and self.predictor is not None:
-            self._worker = _Worker(self, copy.deepcopy(robot), max(1, int(round(lookahead / self.dt))))
-            self.predictor.owner, self.predictor.solve_here = self, False
+            kind = ProcessWorker if background == "process" or (background is True and forks()) else ThreadWorker
+            self.predictor.owner = self
+            self._worker = kind(self, max(1, int(round(lookahead / self.dt))))
 
     # ---- the tick -------------------------------------------------------
     def push(self, t: float, x: np.ndarray, quat: np.ndarray | None = None) -> None:
@@ -144,11 +134,46 @@ class Controller:
         self.path.push(t, x, quat)
 
     def step(self, deadline: float | None = None) -> Command:
-        """The next IK step's command. ``deadline`` (a :func:`time.perf_counter` value): past it, a window not
-        ready is late; None waits for it (a run as fast as it can)."""
-        i = self.loop.i
-        if i >= self.n_steps:
+        """The next tick's command: the one :meth:`prepare` made between ticks if there is one (then the tick
+        computes nothing), else the IK step computed now. ``deadline`` (a :func:`time.perf_counter` value):
+        past it, a window not ready is late; None waits for it (a run as fast as it can)."""
+        if self.ticks >= self.n_steps:
             raise StreamError(f"the run is over: all {self.n_steps} steps of {self.duration} s are done")
+        if self._prepared is not None:
+            cmd, self._prepared = self._prepared, None
+        else:
+            cmd = self._advance(deadline)
+        self.ticks += 1
+        return cmd
+
+    def prepare(self) -> bool:
+        """Compute the next tick's command now, between ticks, where nothing the tick could bring would change
+        it: its target is pushed, and at a PMKE update tick the worker's window is ready. :meth:`step` then
+        returns it at once; the motion is the same bits either way. True: a command is waiting."""
+        i = self.loop.i
+        if self._prepared is not None or i >= self.n_steps:
+            return self._prepared is not None
+        self._launch(i)
+        if self._settled(i):
+            self._prepared = self._advance(None)
+        return self._prepared is not None
+
+    def _launch(self, i: int) -> None:
+        if self._worker is not None:  # before step i, in the gap where prepare() runs, or else in its tick
+            self._worker.launch_ahead(i)
+
+    def _settled(self, i: int) -> bool:
+        if self.path.until < (i + 1) * self.dt - SNAP:
+            return False  # its target can still come: the tick reads it
+        pred = self.predictor
+        if pred is None or i % pred.every or (i * self.dt > pred.last_start + 1e-9 and pred.spline is not None):
+            return True  # no window installs at step i
+        return self._worker is not None and self._worker.ready(i)  # in the tick, a window sees what it has
+
+    def _advance(self, deadline: float | None) -> Command:
+        """IK step ``loop.i``: the command at t_{i+1}."""
+        i = self.loop.i
+        self._launch(i)
         self._deadline = deadline
         t_next = (i + 1) * self.dt
         degraded = self.path.until < t_next - SNAP
@@ -156,15 +181,12 @@ class Controller:
             if not self.path.count:
                 raise StreamError("no path sample pushed yet: push at least the start before the first step")
             self.starved += 1
-        x_next = self.path.sample(min(t_next, self.path.until))[0][0]
+        x_next = self.path.at(min(t_next, self.path.until))
         r = self.loop.step(x_next)
         q, qd = self.loop.q, self.loop.qd
         qdd = (qd[i] - (qd[i - 1] if i else 0.0)) / self.dt
-        lo, hi = self.loop.tracker.lower, self.loop.tracker.upper
-        at_limit = np.any(np.isclose(r.q, lo, atol=1e-9) | np.isclose(r.q, hi, atol=1e-9))
+        at_limit = ((np.abs(r.q - self._lo) <= self._lo_tol) | (np.abs(r.q - self._hi) <= self._hi_tol)).any()
         status = "degraded" if degraded else "singular" if r.damped else "limit" if at_limit else "ok"
-        if self._worker is not None:  # after the step: the worker has the gap until the next tick to itself
-            self._worker.launch_ahead(self.loop.i)
         return Command(t_next, q[i + 1].copy(), qd[i].copy(), qdd, status)
 
     def window_result(self, i: int):  # noqa: ANN201
@@ -177,12 +199,12 @@ class Controller:
     # ---- after the run --------------------------------------------------
     @property
     def done(self) -> bool:
-        return self.loop.i >= self.n_steps
+        return self.ticks >= self.n_steps
 
     def motion(self) -> Motion:
         """The motion streamed, once every step is done, with its diagnostics."""
         if not self.done:
-            raise StreamError(f"the run is not over: {self.loop.i} of {self.n_steps} steps done")
+            raise StreamError(f"the run is not over: {self.ticks} of {self.n_steps} steps done")
         t = np.arange(self.n_steps + 1) * self.dt
         motion = self.loop.motion(t, self.path.sample(np.minimum(t, self.path.until))[0])
         motion.diagnostics = self.counts()
@@ -190,15 +212,15 @@ class Controller:
 
     def counts(self) -> dict:
         """What the stream counted: ticks that held a target, late and short windows, and PMKE's own."""
-        out = {"ticks": self.loop.i, "starved_ticks": self.starved, "late_windows": self.late,
+        out = {"ticks": self.ticks, "starved_ticks": self.starved, "late_windows": self.late,
                "short_windows": self.predictor.short if self.predictor else 0}
         if self.predictor is not None:
             out.update(self.predictor.diagnostics())
         return out
 
     def close(self) -> None:
-        """Stop the worker thread (or use the controller as a context manager; the thread is a daemon, so an
-        unclosed controller does not keep the process alive)."""
+        """Stop the window worker (or use the controller as a context manager; the worker is a daemon, so an
+        unclosed controller does not keep Python alive)."""
         if self._worker is not None:
             self._worker.stop()
 
@@ -207,75 +229,3 @@ class Controller:
 
     def __exit__(self, *exc: object) -> None:
         self.close()
-
-
-class _Worker:
-    """The window worker: replays the ticks up to an update tick on its own arm and solves its window."""
-
-    def __init__(self, owner: Controller, robot: ArmModel, ahead: int) -> None:
-        self.owner, self.robot, self.ahead = owner, robot, ahead  # its own arm: Pinocchio's data is not shared
-        self.tracker = owner.planner.tracker(robot)
-        self.every = owner.predictor.every
-        self.jobs: queue.Queue = queue.Queue()
-        self.results: dict[int, tuple[threading.Event, list]] = {}
-        self.thread = threading.Thread(target=self._run, name="pmke-window", daemon=True)
-        self.thread.start()
-
-    def launch_ahead(self, j: int) -> None:
-        """At tick j: start the next update tick's window if it is at most ``ahead`` ticks away and its replay's
-        targets are pushed."""
-        pred, dt = self.owner.predictor, self.owner.dt
-        i = -(-j // self.every) * self.every
-        if i in self.results or i - j > self.ahead or i >= self.owner.n_steps:
-            return
-        if i * dt > pred.last_start + 1e-9 and pred.spline is not None:
-            return  # past the last update
-        if self.owner.path.until < i * dt - SNAP:
-            return  # the ticks before it are not pushed yet
-        loop = self.owner.loop
-        state = (j, loop.q[: j + 1].copy(), loop.qd[:j].copy(), loop.model, copy.copy(pred), pred.pred.copy())
-        event = threading.Event()
-        self.results[i] = (event, [])
-        self.jobs.put((i, state))
-
-    def collect(self, i: int, deadline: float | None):  # noqa: ANN201
-        """Tick i's window (the tick is at i now), waiting for it until ``deadline`` (None: as long as it takes);
-        one its lookahead could not start (its samples came late) starts now."""
-        if i not in self.results:
-            self.launch_ahead(i)
-        if i not in self.results:
-            return None
-        event, out = self.results[i]
-        if deadline is None:
-            event.wait()
-        elif not event.wait(max(0.0, deadline - time.perf_counter())):
-            return None
-        return out[0] if out else None
-
-    def _run(self) -> None:
-        while True:
-            job = self.jobs.get()
-            if job is None:
-                return
-            i, state = job
-            event, out = self.results[i]
-            try:
-                out.append(self._replay(i, *state))
-            except Exception:  # noqa: BLE001 - a failed window is a late one: the tick keeps the spline
-                pass
-            event.set()
-
-    def _replay(self, i: int, j: int, q: np.ndarray, qd: np.ndarray, model, pred: Predictor,  # noqa: ANN001
-                cached: np.ndarray) -> Predictor:
-        owner, robot = self.owner, self.robot
-        pred.pred, pred.solve_here, pred.times_ms, pred.messages = cached, True, list(pred.times_ms), \
-            list(pred.messages)
-        loop = TrackingLoop(robot, owner.q_init, owner.dt, self.tracker, owner.n_steps, pred.secondary)
-        loop.resume(q, qd, model)  # on the worker's own arm, anchored where the tick's is
-        for k in range(j, i):
-            loop.step(owner.path.sample((k + 1) * owner.dt)[0][0])
-        pred._update(i * owner.dt, loop.q[i], loop.qd[:i], loop.model)
-        return pred
-
-    def stop(self) -> None:
-        self.jobs.put(None)

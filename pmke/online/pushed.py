@@ -33,6 +33,22 @@ class PushedPath:
         self.count = 0
         self._lock = threading.Lock()  # a controller's window worker reads while the tick pushes
 
+    @classmethod
+    def of(cls, duration: float, ts: np.ndarray, xs: np.ndarray) -> PushedPath:
+        """A path holding the samples ``ts`` (k,) s and ``xs`` (k, m) already checked (a worker's copy)."""
+        path = cls(duration, xs.shape[1])
+        path._t, path._x, path.count = np.array(ts, float), np.array(xs, float), len(ts)
+        return path
+
+    def reads(self, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Copies of just the samples that reads at ``times`` (s) use, and the last one: a path made of them
+        (:meth:`of`) reads the same bits there and has the same ``until``."""
+        with self._lock:
+            ts, xs, n = self._t, self._x, self.count
+        k = np.clip(np.searchsorted(ts[:n], np.asarray(times, float), side="right") - 1, 0, max(n - 2, 0))
+        keep = np.unique(np.concatenate([k, np.minimum(k + 1, n - 1), [n - 1]]))
+        return ts[keep], xs[keep]
+
     @property
     def until(self) -> float:
         """The last time pushed, s (-inf before the first sample)."""
@@ -88,6 +104,23 @@ class PushedPath:
             near = np.abs(t - ts[j]) <= SNAP
             out[near] = xs[j][near]
         return (out,)
+
+    def at(self, t: float) -> np.ndarray:
+        """The task vector at one time ``t`` (s), (m,): :meth:`sample`'s value to the bit, without its array
+        work (a tick reads one target)."""
+        with self._lock:
+            ts, xs, n = self._t, self._x, self.count
+        if not n or t > ts[n - 1] + SNAP or t < ts[0] - SNAP:
+            return self.sample(t)[0][0]  # raises, naming the span pushed
+        if n == 1:
+            return xs[0].copy()
+        k = min(max(int(np.searchsorted(ts[:n], t, side="right")) - 1, 0), n - 2)
+        if abs(t - ts[k + 1]) <= SNAP:  # the later sample wins, as in sample()
+            return xs[k + 1].copy()
+        if abs(t - ts[k]) <= SNAP:
+            return xs[k].copy()
+        w = min(max((t - ts[k]) / (ts[k + 1] - ts[k]), 0.0), 1.0)
+        return (1 - w) * xs[k] + w * xs[k + 1]
 
 
 def _number(name: str, v: object) -> float:

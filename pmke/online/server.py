@@ -59,6 +59,13 @@ def handle(ctrl: Controller, line: bytes) -> dict[str, Any]:
         return {"ok": False, "error": str(exc).splitlines()[0][:300]}
 
 
+def _prepare(ctrl: Controller) -> None:
+    try:
+        ctrl.prepare()
+    except PmkeError:  # the next step, computed at its tick instead, replies with the error
+        pass
+
+
 def _plain(v: Any) -> bool:
     return isinstance(v, (int, str)) or (isinstance(v, float) and math.isfinite(v))
 
@@ -83,6 +90,7 @@ class _Session(socketserver.StreamRequestHandler):
                 self.wfile.flush()
                 if reply.get("bye"):
                     return
+                _prepare(ctrl)  # the reply is out: the gap before the client's next message is the next step's
         except (ConnectionError, BrokenPipeError):
             return
         finally:

@@ -2,13 +2,17 @@
 
 The path's samples arrive ``lead`` s ahead of the tick that needs them (the window's horizon and the
 worker's lookahead: a path known that far ahead, as the paper assumes), one tick at a time. Each tick's
-latency is the time :meth:`~pmke.online.controller.Controller.step` took. With ``realtime`` the ticks keep
-the rate's wall-clock schedule and a tick's window is late past half a period; as fast as it can, no
-window is ever late (the tick waits) and the motion is batch PMKE's.
+latency is the time :meth:`~pmke.online.controller.Controller.step` took. After each tick the runner
+calls :meth:`~pmke.online.controller.Controller.prepare`, so the next tick's IK step runs in the gap when
+its target is there (``at_tick`` False, the default); ``compute`` is that IK step's own time, wherever it
+ran, which is the tick's latency for a target that arrives only at its tick. With ``realtime`` the ticks
+keep the rate's wall-clock schedule and a tick's window is late past half a period; as fast as it can,
+no window is ever late (the tick waits) and the motion is batch PMKE's.
 """
 
 from __future__ import annotations
 
+import gc
 import sys
 import time
 from dataclasses import dataclass
@@ -27,20 +31,25 @@ SPIN = 5e-4  # s: the end of a tick's wait spent spinning, for a punctual start 
 
 @dataclass
 class StreamRun:
-    """A streamed run: its checked result, each tick's latency (s), the counts, and batch's energy."""
+    """A streamed run: its checked result, each tick's latency and its IK step's compute time (s), how many
+    ticks were prepared between ticks, the counts, and batch's energy."""
 
     result: Result
     latency: np.ndarray
+    compute: np.ndarray
+    prepared: int
     counts: dict
     batch_energy: float
     realtime: bool
     rate: float
 
     def latency_summary(self) -> dict:
-        ms = self.latency * 1e3
+        ms, cs = self.latency * 1e3, self.compute * 1e3
         return {"ticks": int(len(ms)), "rate_hz": self.rate, "realtime": self.realtime,
                 "p50_ms": float(np.percentile(ms, 50)), "p99_ms": float(np.percentile(ms, 99)),
-                "max_ms": float(ms.max()), "worst_tick": int(np.argmax(ms)), **self.counts,
+                "max_ms": float(ms.max()), "worst_tick": int(np.argmax(ms)), "prepared_ticks": self.prepared,
+                "compute_p50_ms": float(np.percentile(cs, 50)), "compute_p99_ms": float(np.percentile(cs, 99)),
+                "compute_max_ms": float(cs.max()), **self.counts,
                 "energy": self.result.kinetic_energy_integral, "batch_energy": self.batch_energy}
 
     def report(self) -> str:
@@ -48,7 +57,9 @@ class StreamRun:
         pace = "wall-clock pace" if self.realtime else "as fast as it can"
         return (f"streamed {s['ticks']} ticks at {s['rate_hz']:g} Hz ({pace}): "
                 f"tick latency p50 {s['p50_ms']:.3f} ms, p99 {s['p99_ms']:.3f} ms, max {s['max_ms']:.3f} ms "
-                f"(tick {s['worst_tick']}); late windows {s['late_windows']}, short {s['short_windows']}, "
+                f"(tick {s['worst_tick']}); {s['prepared_ticks']} ticks prepared between ticks\n"
+                f"IK step compute p50 {s['compute_p50_ms']:.3f} ms, p99 {s['compute_p99_ms']:.3f} ms, "
+                f"max {s['compute_max_ms']:.3f} ms; late windows {s['late_windows']}, short {s['short_windows']}, "
                 f"starved ticks {s['starved_ticks']}\n"
                 f"kinetic energy {s['energy']:.6e} J s, batch {self.result.planner} {s['batch_energy']:.6e} "
                 f"({100 * (s['energy'] / s['batch_energy'] - 1):+.4f} %); status {self.result.status}")
@@ -61,7 +72,7 @@ class StreamRun:
 
 
 def run_stream(config: Config | dict | str | Path, planner: str | None = None, realtime: bool = False,
-               rate: float | None = None) -> StreamRun:
+               rate: float | None = None, at_tick: bool = False) -> StreamRun:
     """Stream the config's path through a :class:`Controller` (see the module docstring)."""
     cfg = as_config(config)  # loaded once: the controller and batch planning share it
     ctrl = Controller(cfg, planner)
@@ -71,9 +82,11 @@ def run_stream(config: Config | dict | str | Path, planner: str | None = None, r
     x = cfg.path.sample(t)[0]
     s = ctrl.settings
     lead = getattr(s, "horizon", 0) * getattr(s, "prediction_step", 0.0) + 0.2
-    latency, pushed = np.empty(ctrl.n_steps), 0
+    latency, compute, pushed, prepared, ahead = np.empty(ctrl.n_steps), np.empty(ctrl.n_steps), 0, 0, False
     switch = sys.getswitchinterval()
-    sys.setswitchinterval(SWITCH)  # the worker hands the interpreter back within this, not Python's 5 ms
+    sys.setswitchinterval(SWITCH)  # a thread worker hands the interpreter back within this, not Python's 5 ms
+    gc.collect()
+    gc.freeze()  # what is loaded stays out of the collector's passes: a pass over it in a tick took ~10 ms
     start = time.perf_counter()
     try:
         for i in range(ctrl.n_steps):
@@ -87,13 +100,22 @@ def run_stream(config: Config | dict | str | Path, planner: str | None = None, r
             # the first tick waits for its window (the run starts once the first prediction is there)
             ctrl.step(deadline=began + period / 2 if realtime and i else None)
             latency[i] = time.perf_counter() - began
+            if not ahead:
+                compute[i] = latency[i]
+            if i + 1 < ctrl.n_steps and not at_tick:  # after the tick: the gap is the next step's
+                began = time.perf_counter()
+                ahead = ctrl.prepare()
+                if ahead:
+                    compute[i + 1], prepared = time.perf_counter() - began, prepared + 1
         motion = ctrl.motion()
     finally:
         ctrl.close()
         sys.setswitchinterval(switch)
+        gc.unfreeze()
     result = judge(cfg, ctrl.name, motion, time.perf_counter() - start)
     batch = plan(cfg, ctrl.name)
-    return StreamRun(result, latency, ctrl.counts(), batch.kinetic_energy_integral, realtime, rate)
+    return StreamRun(result, latency, compute, prepared, ctrl.counts(), batch.kinetic_energy_integral, realtime,
+                     rate)
 
 
 def _wait_until(due: float) -> None:
