@@ -272,3 +272,17 @@ def test_a_worker_process_that_dies_leaves_its_windows_late_and_the_ticks_going(
     assert ctrl.late > 0 and motion.diagnostics["updates"] < pmke.plan(config, "pmke").motion.diagnostics["updates"]
     result = pmke.api.judge(cfg, "pmke", motion, 0.0)
     assert np.all(np.isfinite(motion.q)) and result.ok, result.status_reason
+
+
+def test_the_lookahead_is_an_update_interval_less_a_tick_at_most_and_a_bad_one_is_refused():
+    with Controller(PAPER / "sim1.yaml", "pmke") as ctrl:  # I = 0.5 s, dt = 0.01 s
+        assert ctrl._worker.ahead == 49
+    with Controller(PAPER / "sim1.yaml", "pmke", lookahead=30.0) as ctrl:
+        assert ctrl._worker.ahead == 49
+    with Controller(PAPER / "sim1.yaml", "pmke", lookahead=0.1, background="thread") as ctrl:
+        assert ctrl._worker.ahead == 10
+    for bad in (0.0, -1.0, np.nan):
+        with pytest.raises(pmke.ConfigError, match="lookahead"):
+            Controller(PAPER / "sim1.yaml", "pmke", lookahead=bad)
+    with pytest.raises(pmke.ConfigError, match="background"):
+        Controller(PAPER / "sim1.yaml", "pmke", background="gpu")

@@ -63,6 +63,16 @@ def _streams(name: str) -> None:
         raise ConfigError(f"planner: {name!r} does not stream; a controller runs {', '.join(STREAMED)}")
 
 
+def _ahead(lookahead: float | None, dt: float, every: int) -> int:
+    """The lookahead in ticks: 1 .. every - 1 (a window launched before the previous update would start
+    from a predictor state without it)."""
+    if lookahead is None:
+        return max(1, every - 1)
+    if not np.isfinite(lookahead) or lookahead <= 0:
+        raise ConfigError(f"lookahead: expected a positive time in s, got {lookahead!r}")
+    return max(1, min(int(round(lookahead / dt)), every - 1))
+
+
 def _near(limit: np.ndarray) -> np.ndarray:
     return np.where(np.isfinite(limit), 1e-9 + 1e-5 * np.abs(limit), -1.0)
 
@@ -80,13 +90,14 @@ class Controller:
         background: where PMKE's windows are solved: ``"process"`` (a worker process forked now, which owns the
             arm as it is and never shares the interpreter lock with the tick), ``"thread"`` (a worker thread on
             a copy of the arm), True (the default: a process on Linux, else a thread) or False (in the tick).
-        lookahead: how far ahead of an update tick its window starts, s (default 0.1).
+        lookahead: how far ahead of an update tick its window may start, s (default and at most: the update
+            interval less one tick, so the worker has the whole interval once the samples are there).
     """
 
     def __init__(self, config: Config | dict | str | Path | None = None, planner: str | None = None, *,
                  model: ArmModel | None = None, q_init: np.ndarray | None = None, duration: float | None = None,
                  settings: TrackerSettings | None = None, background: bool | str = True,
-                 lookahead: float = 0.1) -> None:
+                 lookahead: float | None = None) -> None:
         if config is not None:
             cfg = as_config(config)
             name = planner or cfg.planner
@@ -126,7 +137,7 @@ class Controller:
         if background and self.predictor is not None:
             kind = ProcessWorker if background == "process" or (background is True and forks()) else ThreadWorker
             self.predictor.owner = self
-            self._worker = kind(self, max(1, int(round(lookahead / self.dt))))
+            self._worker = kind(self, _ahead(lookahead, self.dt, self.predictor.every))
 
     # ---- the tick -------------------------------------------------------
     def push(self, t: float, x: np.ndarray, quat: np.ndarray | None = None) -> None:

@@ -1,10 +1,11 @@
 """``pmke stream``: the controller against a run file's own path, at wall-clock pace or as fast as it can.
 
-The path's samples arrive ``lead`` s ahead of the tick that needs them (the window's horizon and the
-worker's lookahead: a path known that far ahead, as the paper assumes), one tick at a time. Each tick's
-latency is the time :meth:`~pmke.online.controller.Controller.step` took. After each tick the runner
-calls :meth:`~pmke.online.controller.Controller.prepare`, so the next tick's IK step runs in the gap when
-its target is there (``at_tick`` False, the default); ``compute`` is that IK step's own time, wherever it
+The path's samples arrive ``lead`` s ahead of the tick that needs them (the window's horizon, the
+worker's lookahead of up to an update interval, and 0.2 s: a path known that far ahead, as the paper
+assumes), one tick at a time. Each tick's latency is the time
+:meth:`~pmke.online.controller.Controller.step` took. After each tick the runner calls
+:meth:`~pmke.online.controller.Controller.prepare`, so the next tick's IK step runs in the gap when its
+target is there (``at_tick`` False, the default); ``compute`` is that IK step's own time, wherever it
 ran, which is the tick's latency for a target that arrives only at its tick. With ``realtime`` the ticks
 keep the rate's wall-clock schedule and a tick's window is late past half a period; as fast as it can,
 no window is ever late (the tick waits) and the motion is batch PMKE's.
@@ -81,7 +82,8 @@ def run_stream(config: Config | dict | str | Path, planner: str | None = None, r
     t = np.arange(ctrl.n_steps + 1) * ctrl.dt
     x = cfg.path.sample(t)[0]
     s = ctrl.settings
-    lead = getattr(s, "horizon", 0) * getattr(s, "prediction_step", 0.0) + 0.2
+    # the window's samples there by its launch, an update interval ahead of its tick
+    lead = getattr(s, "horizon", 0) * getattr(s, "prediction_step", 0.0) + getattr(s, "update_interval", 0.0) + 0.2
     latency, compute, pushed, prepared, ahead = np.empty(ctrl.n_steps), np.empty(ctrl.n_steps), 0, 0, False
     switch = sys.getswitchinterval()
     sys.setswitchinterval(SWITCH)  # a thread worker hands the interpreter back within this, not Python's 5 ms
