@@ -286,3 +286,96 @@ def test_the_lookahead_is_an_update_interval_less_a_tick_at_most_and_a_bad_one_i
             Controller(PAPER / "sim1.yaml", "pmke", lookahead=bad)
     with pytest.raises(pmke.ConfigError, match="background"):
         Controller(PAPER / "sim1.yaml", "pmke", background="gpu")
+
+
+def test_two_late_windows_leave_the_next_ones_on_time_without_prepare(monkeypatch):
+    """Windows 50 and 100 held until tick 120 and their ticks past their deadlines: those two are late. The
+    ticks after 120 wait for their windows (no deadline), so every later window is installed, even with
+    the two stale answers arriving meanwhile (a plain step() loop, no prepare())."""
+    config = PAPER / "sim1.yaml"
+    _, t, x = _path(config)
+    hold, solve = multiprocessing.get_context("fork").Event(), workers.Solver.solve
+
+    def held(self, job):
+        if job.i in (50, 100):
+            hold.wait(timeout=60)
+        return solve(self, job)
+
+    monkeypatch.setattr(workers.Solver, "solve", held)
+    for background in ("process", "thread"):
+        hold.clear()
+        with Controller(config, "pmke", background=background) as ctrl:
+            for ti, xi in zip(t, x, strict=True):
+                ctrl.push(ti, xi)
+            for k in range(ctrl.n_steps):
+                if k == 120:
+                    hold.set()
+                ctrl.step(deadline=-np.inf if 0 < k < 120 else None)
+            motion = ctrl.motion()
+            assert len(ctrl._worker.results) <= 2  # the answers of ticks past are let go
+        assert ctrl.late == 2, background
+        assert motion.diagnostics["updates"] == pmke.plan(config, "pmke").motion.diagnostics["updates"] - 2
+
+
+def test_a_job_for_the_worker_does_not_grow_with_the_run(monkeypatch):
+    import pickle
+
+    sizes, send = [], workers.ProcessWorker._send
+    monkeypatch.setattr(workers.ProcessWorker, "_send", lambda self, job: (sizes.append(len(pickle.dumps(job))),
+                                                                           send(self, job)))
+    _, t, x = _path(ARMS / "panda_line.yaml")
+    with Controller(ARMS / "panda_line.yaml", "pmke", background="process") as ctrl:
+        _stream(ctrl, t, x)
+    # the first has no spline yet; the last windows are shorter (cut at T)
+    assert len(sizes) == 20 and max(sizes) <= sizes[1] + 100 < 8000, sizes
+
+
+def _wait_for_exit(proc, tries: int = 300) -> None:
+    for _ in range(tries):  # bounded: 30 s at most
+        if not proc.is_alive():
+            return
+        proc.join(timeout=0.1)
+
+
+def test_a_worker_process_stops_at_once_when_closed_busy_and_when_its_controller_is_dropped(monkeypatch):
+    import gc
+
+    hold, solve = multiprocessing.get_context("fork").Event(), workers.Solver.solve
+    monkeypatch.setattr(workers.Solver, "solve", lambda self, job: (hold.wait(timeout=60), solve(self, job))[1])
+    config = PAPER / "sim1.yaml"
+    _, t, x = _path(config)
+    ctrl = Controller(config, "pmke", background="process")
+    for ti, xi in zip(t[:200], x[:200], strict=True):
+        ctrl.push(ti, xi)
+    ctrl.prepare()  # launches window 0, which the worker holds
+    proc = ctrl._worker.proc
+    ctrl.close()  # a job in flight: terminated, not waited for
+    assert not proc.is_alive() and proc.exitcode is not None  # joined: no zombie
+    other = Controller(config, "pmke", background="process")  # alive meanwhile: it inherits no pipe of ours
+    dropped = Controller(config, "pmke", background="process")
+    proc = dropped._worker.proc
+    del dropped
+    gc.collect()
+    _wait_for_exit(proc)
+    assert not proc.is_alive()
+    other.close()
+    hold.set()
+
+
+def test_process_is_refused_where_fork_is_missing_and_the_default_is_a_thread_beside_other_threads(monkeypatch):
+    import threading
+
+    from pmke.online import controller
+
+    monkeypatch.setattr(controller, "forks", lambda: False)
+    with pytest.raises(pmke.ConfigError, match="background: 'process' needs fork"):
+        Controller(PAPER / "sim1.yaml", "pmke", background="process")
+    monkeypatch.undo()
+    stop = threading.Event()
+    other = threading.Thread(target=stop.wait, daemon=True)
+    other.start()
+    try:
+        with Controller(PAPER / "sim1.yaml", "pmke") as ctrl:
+            assert isinstance(ctrl._worker, workers.ThreadWorker)
+    finally:
+        stop.set()

@@ -37,7 +37,7 @@ from pmke.config.runfile import Config
 from pmke.exceptions import ConfigError, SettingsError
 from pmke.model.interface import ArmModel
 from pmke.online.pushed import SNAP, PushedPath, StreamError
-from pmke.online.workers import ProcessWorker, StreamPredictor, ThreadWorker, forks
+from pmke.online.workers import ProcessWorker, StreamPredictor, ThreadWorker, forks, forks_by_default
 from pmke.planners import PLANNERS, TrackerSettings, make_planner
 from pmke.planners.base import TrackingLoop
 from pmke.planners.motion import Motion
@@ -89,7 +89,8 @@ class Controller:
             (:class:`pmke.PMKESettings` and the others; their ``dt`` is the tick's step).
         background: where PMKE's windows are solved: ``"process"`` (a worker process forked now, which owns the
             arm as it is and never shares the interpreter lock with the tick), ``"thread"`` (a worker thread on
-            a copy of the arm), True (the default: a process on Linux, else a thread) or False (in the tick).
+            a copy of the arm), True (the default: a process on Linux from a process with no other thread,
+            else a thread) or False (in the tick).
         lookahead: how far ahead of an update tick its window may start, s (default and at most: the update
             interval less one tick, so the worker has the whole interval once the samples are there).
     """
@@ -135,7 +136,10 @@ class Controller:
         if background not in (True, False, "process", "thread"):
             raise ConfigError(f"background: {background!r} is not one of True, False, 'process', 'thread'")
         if background and self.predictor is not None:
-            kind = ProcessWorker if background == "process" or (background is True and forks()) else ThreadWorker
+            if background == "process" and not forks():
+                raise ConfigError("background: 'process' needs fork (Linux); use 'thread' here")
+            kind = ProcessWorker if background == "process" or (background is True and forks_by_default()) \
+                else ThreadWorker
             self.predictor.owner = self
             self._worker = kind(self, _ahead(lookahead, self.dt, self.predictor.every))
 
@@ -222,7 +226,9 @@ class Controller:
         return motion
 
     def counts(self) -> dict:
-        """What the stream counted: ticks that held a target, late and short windows, and PMKE's own."""
+        """What the stream counted: ticks that held a target, late and short windows, and PMKE's own. ``ticks``
+        are the commands handed out; the others include a step :meth:`prepare` made and not handed out yet
+        (its window installed, or counted late)."""
         out = {"ticks": self.ticks, "starved_ticks": self.starved, "late_windows": self.late,
                "short_windows": self.predictor.short if self.predictor else 0}
         if self.predictor is not None:

@@ -21,9 +21,11 @@ import gc
 import multiprocessing as mp
 import os
 import queue
+import signal
 import sys
 import threading
 import time
+import weakref
 from dataclasses import dataclass
 from types import SimpleNamespace
 from typing import Any
@@ -34,10 +36,11 @@ from pmke.online.pushed import SNAP, PushedPath
 from pmke.planners.base import TrackingLoop
 from pmke.planners.predictive.planner import Predictor
 
-STATE = ("spline", "pred", "pred_from", "times_ms", "failed", "messages", "short", "clearance_dropped")
-FAILED = "failed"  # a window whose worker raised: late, as one not there in time
+FAILED, TAKEN = "failed", "taken"  # results: a window whose worker raised (late); one installed already
+COUNTS = ("failed", "short", "clearance_dropped")  # a window's additions to the predictor's counts
 TAIL = 2  # the last velocities a replay reads (the step's and the window's start acceleration)
-BACKLOG = 2  # windows handed over and not answered yet, at most: a pipe's buffer holds them, so a send never blocks
+BACKLOG = 2  # jobs handed over and not answered yet, at most: a pipe's buffer holds them, so a send never blocks
+_PARENT_ENDS: set = set()  # the tick's ends of the live workers' pipes: a forked worker closes its copies
 
 
 class StreamPredictor(Predictor):
@@ -61,23 +64,20 @@ class StreamPredictor(Predictor):
         if self.owner is None:
             return super()._update(t0, q, qd_hist, robot)
         done = self.owner.window_result(round(t0 / self.cfg.dt))
-        if done is not None:  # the worker's predictor after this window: its spline and its counts
+        if done is not None:  # the worker's window: its spline, and what it adds to the counts
             self.spline, self.pred = done["spline"], self.pred[:0]
-            self.times_ms, self.failed, self.messages = done["times_ms"], done["failed"], done["messages"]
-            self.short, self.clearance_dropped = done["short"], done["clearance_dropped"]
+            self.times_ms += done["times_ms"]
+            self.messages += done["messages"]
+            for k in COUNTS:
+                setattr(self, k, getattr(self, k) + done[k])
         # else late: the previous spline goes on
-
-    def state(self) -> dict[str, Any]:
-        """The running state a window reads and writes (copies: the tick's own goes on)."""
-        out = {k: getattr(self, k) for k in STATE}
-        out["pred"], out["times_ms"], out["messages"] = self.pred.copy(), list(self.times_ms), list(self.messages)
-        return out
 
 
 @dataclass
 class Job:
     """Update tick ``i``'s window, launched at tick ``j``: q_j, the last velocities, a free base's anchor, the
-    pushed samples its reads use (times s, task vectors) and the tick's predictor state."""
+    pushed samples its reads use (times s, task vectors) and the tick's spline then. Its size does not grow
+    with the run."""
 
     i: int
     j: int
@@ -86,50 +86,53 @@ class Job:
     anchor: tuple[np.ndarray, np.ndarray] | None
     ts: np.ndarray
     xs: np.ndarray
-    state: dict[str, Any]
+    spline: Any
 
 
 class Solver:
-    """The worker's side: its own arm, tracker and predictor; :meth:`solve` replays a job's ticks and
+    """The worker's side: its own arm, tracker, predictor and loop; :meth:`solve` replays a job's ticks and
     solves its window."""
 
     def __init__(self, owner, robot) -> None:  # noqa: ANN001 - owner: the Controller (its settings, T, dt)
-        self.robot, self.q_init, self.dt, self.n_steps, self.T = robot, owner.q_init, owner.dt, owner.n_steps, \
-            owner.duration
-        self.tracker = owner.planner.tracker(robot)
+        self.dt, self.T = owner.dt, owner.duration
         self.pred = StreamPredictor(owner.settings, robot, PushedPath(self.T, robot.m))
+        # one loop for every job: a replay writes the rows it steps over and reads only q_j and the last qd
+        self.loop = TrackingLoop(robot, owner.q_init, owner.dt, owner.planner.tracker(robot), owner.n_steps,
+                                 self.pred.secondary)
 
     def solve(self, job: Job) -> dict[str, Any]:
-        pred, robot, dt = self.pred, self.robot, self.dt
+        pred, loop, dt = self.pred, self.loop, self.dt
         pred.path = PushedPath.of(self.T, job.ts, job.xs)
-        for k, v in job.state.items():
-            setattr(pred, k, v)
-        loop = TrackingLoop(robot, self.q_init, dt, self.tracker, self.n_steps, pred.secondary)
-        q = np.full((job.j + 1, len(job.q)), np.nan)  # the history a replay never reads, NaN
-        qd = np.full((job.j, robot.nv), np.nan)
-        q[job.j] = job.q
-        if job.j:
-            qd[-len(job.qd):] = job.qd
+        # the spline evaluated afresh where the tick used a cached evaluation: the same times, the same bits
+        pred.spline, pred.pred, pred.pred_from = job.spline, pred.pred[:0], 0
+        pred.times_ms, pred.messages = [], []
+        for k in COUNTS:
+            setattr(pred, k, 0)
         anchored = SimpleNamespace(q_anchor=job.anchor[0], b_anchor=job.anchor[1]) if job.anchor else None
-        loop.resume(q, qd, anchored)  # on the worker's own arm, anchored where the tick's is
+        loop.resume(job.j, job.q, job.qd, anchored)  # on the worker's own arm, anchored where the tick's is
         for k in range(job.j, job.i):
             loop.step(pred.path.at((k + 1) * dt))
         pred._update(job.i * dt, loop.q[job.i], loop.qd[: job.i], loop.model)
-        return {k: getattr(pred, k) for k in STATE}
+        return {"spline": pred.spline, "times_ms": pred.times_ms, "messages": pred.messages,
+                **{k: getattr(pred, k) for k in COUNTS}}
 
 
 class _Worker:
     """The tick's side: when to launch a window, the job, and its answer (``results[i]``: None while it
-    is solved, then the predictor state, or FAILED)."""
+    is solved, then its answer, FAILED, or TAKEN once installed)."""
 
     def __init__(self, owner, ahead: int) -> None:  # noqa: ANN001
         self.owner, self.ahead, self.every = owner, ahead, owner.predictor.every
         self.results: dict[int, Any] = {}
+        self.in_flight, self.dead = 0, False  # jobs handed over and not answered; the worker gone
 
     def launch_ahead(self, j: int, now: bool = False) -> None:
         """Before step j: start the next update tick's window if it is at most ``ahead`` ticks away and the
         samples it reads are pushed, up to the window's end (``now``, at the update tick itself: whatever
         is there past its start; the window is cut at the last sample)."""
+        self._drain()
+        for k in [k for k in self.results if k < j]:  # their ticks are past: late or installed
+            del self.results[k]
         owner = self.owner
         pred, dt, path, loop = owner.predictor, owner.dt, owner.path, owner.loop
         i = -(-j // self.every) * self.every
@@ -140,12 +143,13 @@ class _Worker:
         window = Predictor._window_times(pred, i * dt)
         if path.until <= i * dt + SNAP or (not now and path.until < window[-1] - SNAP):
             return  # not yet: a window launched with part of its samples would be cut short for nothing
-        if sum(v is None for v in self.results.values()) >= BACKLOG:
+        if self.dead or self.in_flight >= BACKLOG:
             return  # the worker is behind: this window will be late; the tick must never wait to hand it over
         ts, xs = path.reads(np.concatenate([np.arange(j + 1, i + 1) * dt, window]))
         anchor = (loop.model.q_anchor, loop.model.b_anchor) if loop.floating else None
-        job = Job(i, j, loop.q[j].copy(), loop.qd[max(0, j - TAIL):j].copy(), anchor, ts, xs, pred.state())
+        job = Job(i, j, loop.q[j].copy(), loop.qd[max(0, j - TAIL):j].copy(), anchor, ts, xs, pred.spline)
         self.results[i] = None
+        self.in_flight += 1
         self._send(job)
 
     def ready(self, i: int) -> bool:
@@ -156,21 +160,56 @@ class _Worker:
     def collect(self, i: int, deadline: float | None) -> dict[str, Any] | None:
         """Tick i's window (the tick is at i now), waiting for it until ``deadline`` (None: as long as it takes);
         one its lookahead could not start (its samples came late) starts now."""
+        self._drain()
+        while i not in self.results and self.in_flight >= BACKLOG and not self._past(deadline):
+            if (got := self._receive(self._left(deadline))) is not None:  # the tick waits its deadline out
+                self._answer(*got)
         if i not in self.results:
             self.launch_ahead(i, now=True)
         if i not in self.results:
             return None
         self._wait(i, deadline)
         out = self.results.get(i)
+        if out is not None:
+            self.results[i] = TAKEN
         return out if isinstance(out, dict) else None  # None: still solving; a str: FAILED
 
+    def _answer(self, i: int, out: Any) -> None:
+        self.in_flight -= 1
+        if self.results.get(i, TAKEN) is None:  # else its tick is past: nobody reads it
+            self.results[i] = out
+
     def _drain(self) -> None:
-        pass
+        while not self.dead and (got := self._receive(0.0)) is not None:
+            self._answer(*got)
+
+    def _wait(self, i: int, deadline: float | None) -> None:
+        while not self.dead:
+            self._drain()
+            if self.results.get(i) is not None or self._past(deadline):
+                return
+            if (got := self._receive(self._left(deadline))) is not None:
+                self._answer(*got)
+
+    @staticmethod
+    def _left(deadline: float | None) -> float | None:
+        return None if deadline is None else max(0.0, deadline - time.perf_counter())
+
+    def _past(self, deadline: float | None) -> bool:
+        return self.dead or (deadline is not None and time.perf_counter() >= deadline)
+
+    def _gone(self) -> None:
+        """The worker is gone: every window in flight, and every one from now on, is late."""
+        self.dead, self.in_flight = True, 0
+        for i, out in self.results.items():
+            if out is None:
+                self.results[i] = FAILED
 
     def _send(self, job: Job) -> None:
         raise NotImplementedError
 
-    def _wait(self, i: int, deadline: float | None) -> None:
+    def _receive(self, timeout: float | None) -> tuple[int, Any] | None:
+        """The next answer, waiting up to ``timeout`` s for it (None: as long as it takes)."""
         raise NotImplementedError
 
     def stop(self) -> None:
@@ -178,30 +217,29 @@ class _Worker:
 
 
 class ThreadWorker(_Worker):
-    """The window worker as a thread, on a deep copy of the arm (Pinocchio's data is not shared)."""
+    """The window worker as a thread, on a deep copy of the arm (Pinocchio's data is not shared). The
+    thread touches nothing of the tick's: jobs and answers cross two queues."""
 
     def __init__(self, owner, ahead: int) -> None:  # noqa: ANN001
         super().__init__(owner, ahead)
         self.solver = Solver(owner, copy.deepcopy(owner.robot))
         self.jobs: queue.Queue = queue.Queue()
-        self.done = threading.Condition()
+        self.answers: queue.Queue = queue.Queue()
         self.thread = threading.Thread(target=self._run, name="pmke-window", daemon=True)
         self.thread.start()
 
     def _send(self, job: Job) -> None:
         self.jobs.put(job)
 
-    def _wait(self, i: int, deadline: float | None) -> None:
-        with self.done:
-            left = None if deadline is None else max(0.0, deadline - time.perf_counter())
-            self.done.wait_for(lambda: self.results.get(i) is not None, left)
+    def _receive(self, timeout: float | None) -> tuple[int, Any] | None:
+        try:
+            return self.answers.get(timeout=timeout) if timeout != 0.0 else self.answers.get_nowait()
+        except queue.Empty:
+            return None
 
     def _run(self) -> None:
         while (job := self.jobs.get()) is not None:
-            out = _solve(self.solver, job)
-            with self.done:
-                self.results[job.i] = out
-                self.done.notify_all()
+            self.answers.put((job.i, _solve(self.solver, job)))
 
     def stop(self) -> None:
         self.jobs.put(None)
@@ -217,51 +255,45 @@ class ProcessWorker(_Worker):
         self.proc = ctx.Process(target=_serve, args=(child, self.conn, owner), name="pmke-window", daemon=True)
         self.proc.start()
         child.close()
+        _PARENT_ENDS.add(self.conn)
+        # a controller dropped without close() stops its worker when it is collected (or at exit)
+        self._finalizer = weakref.finalize(self, _shutdown, self.proc, self.conn, False)
 
     def _send(self, job: Job) -> None:
         try:
             self.conn.send(job)
-        except OSError:  # the worker is gone: every window from now on is late
+        except OSError:
             self._gone()
 
-    def _drain(self) -> None:
+    def _receive(self, timeout: float | None) -> tuple[int, Any] | None:
         try:
-            while self.conn.poll():
-                i, out = self.conn.recv()
-                self.results[i] = out
-        except (EOFError, OSError):
+            return self.conn.recv() if self.conn.poll(timeout) else None
+        except (EOFError, OSError):  # the worker died
             self._gone()
-
-    def _gone(self) -> None:
-        for i, out in self.results.items():
-            if out is None:
-                self.results[i] = FAILED
-
-    def _wait(self, i: int, deadline: float | None) -> None:
-        while True:
-            self._drain()
-            if self.results.get(i) is not None:
-                return
-            left = None if deadline is None else deadline - time.perf_counter()
-            if left is not None and left <= 0:
-                return
-            if not self.proc.is_alive():
-                self._gone()
-                return
-            try:
-                self.conn.poll(left if left is not None else 1.0)
-            except OSError:
-                self._gone()
+            return None
 
     def stop(self) -> None:
+        """Stop the worker: at once if it is solving windows nobody will read, else once it has read its last
+        job (and joined either way: no zombie left)."""
+        if self._finalizer.detach() is not None:
+            _shutdown(self.proc, self.conn, self.in_flight == 0 and not self.dead)
+
+
+def _shutdown(proc, conn, patient: bool) -> None:  # noqa: ANN001
+    _PARENT_ENDS.discard(conn)
+    if patient:
         try:
-            self.conn.send(None)
+            conn.send(None)
+            proc.join(timeout=5)
         except OSError:  # gone already
             pass
-        self.proc.join(timeout=5)
-        if self.proc.is_alive():
-            self.proc.terminate()
-        self.conn.close()
+    if proc.is_alive():
+        proc.terminate()
+        proc.join(timeout=5)
+    if proc.is_alive():
+        proc.kill()
+    proc.join()
+    conn.close()
 
 
 def _solve(solver: Solver, job: Job) -> Any:
@@ -272,7 +304,10 @@ def _solve(solver: Solver, job: Job) -> Any:
 
 
 def _serve(conn, parent_end, owner) -> None:  # noqa: ANN001 - runs in the forked child
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # Ctrl-C is the controller's to handle; it stops this worker
     parent_end.close()
+    for other in list(_PARENT_ENDS):  # other workers' pipes, inherited: their workers see their ends close
+        other.close()
     gc.freeze()  # the parent's objects, inherited: out of the collector's passes (and its copy-on-write)
     solver, parent = Solver(owner, owner.robot), os.getppid()
     while True:
@@ -292,3 +327,9 @@ def _serve(conn, parent_end, owner) -> None:  # noqa: ANN001 - runs in the forke
 def forks() -> bool:
     """Whether a worker process can be forked here (Linux; elsewhere ``fork`` is missing or unsafe)."""
     return sys.platform.startswith("linux") and "fork" in mp.get_all_start_methods()
+
+
+def forks_by_default() -> bool:
+    """Fork the worker unless asked: where it can, and only from a process with no other thread (a fork
+    copies the locks other threads hold, and a lock held then is held for ever in the child)."""
+    return forks() and threading.active_count() == 1

@@ -111,12 +111,14 @@ class TrackingLoop:
         self.model, self.tracker = model, tracker
         self.singular_time: float | None = None
 
-    def resume(self, q: np.ndarray, qd: np.ndarray, anchored: ArmModel | None = None) -> None:
-        """Go on from step j = len(q) - 1 of a motion made elsewhere: ``q`` (j + 1, n) and ``qd`` (j, n) so far
-        (the other records before j stay unset); on a free base ``anchored`` is that motion's model at q_j,
-        whose anchor this loop's own model takes."""
-        j = len(q) - 1
-        self.q[: j + 1], self.qd[:j], self.i = q, qd, j
+    def resume(self, j: int, q_j: np.ndarray, qd_recent: np.ndarray, anchored: ArmModel | None = None) -> None:
+        """Go on from step j of a motion made elsewhere: its ``q_j`` and its last velocities ``qd_recent``
+        (k, n), qd_{j-k} .. qd_{j-1}: what the steps and PMKE's window read (the other records before j
+        stay as they were). On a free base ``anchored`` is that motion's model at q_j, whose anchor this
+        loop's own model takes."""
+        self.q[j], self.i = q_j, j
+        if len(qd_recent):
+            self.qd[j - len(qd_recent):j] = qd_recent
         if self.floating:
             self.model = self.model.moved(anchored.q_anchor, anchored.b_anchor)
             self.tracker = self.tracker.on(self.model)
