@@ -85,6 +85,7 @@ def _small_sim1(max_effort: float | None) -> pmke.Config:
     return pmke.config_from_dict(raw, base=PAPER, source=PAPER / "sim1.yaml")
 
 
+@pytest.mark.slow  # a heavy run: the slow set (python -m pytest -m slow), which CI runs too
 def test_global_keeps_to_the_effort_limits_its_optimum_would_break():
     """At 2 mN m a joint: GLOBAL's unlimited optimum needs 3.2 (the rest-to-rest ends), PMKE's motion 1.0. With
     the limit in its problem GLOBAL's motion keeps to it (by RNEA from q alone), still at or below PMKE."""

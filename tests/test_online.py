@@ -302,7 +302,7 @@ def test_two_late_windows_leave_the_next_ones_on_time_without_prepare(monkeypatc
         return solve(self, job)
 
     monkeypatch.setattr(workers.Solver, "solve", held)
-    for background in ("process", "thread"):
+    for background in ("process",):  # the thread worker's bookkeeping is the same code (_Worker)
         hold.clear()
         with Controller(config, "pmke", background=background) as ctrl:
             for ti, xi in zip(t, x, strict=True):

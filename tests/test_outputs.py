@@ -54,6 +54,7 @@ def test_a_missing_mesh_costs_the_replay_only(tmp_path, cli):
     assert "replay not written" in (out / "index.html").read_text()
 
 
+@pytest.mark.slow  # a heavy run: the slow set (python -m pytest -m slow), which CI runs too
 def test_a_merge_that_fails_midway_keeps_the_old_index(tmp_path, cli, monkeypatch):
     out = tmp_path / "cmp"
     assert cli("compare", str(PAPER / "sim1.yaml"), "--planners", "lsv", "--out", str(out)).returncode == 0

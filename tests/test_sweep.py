@@ -102,6 +102,7 @@ def test_a_family_gives_reachable_paths_and_the_same_ones_for_a_seed():
         assert 0.05 <= t.raw["path"].get("length", 3 * t.raw["path"].get("radius", 0)) <= 0.1 + 1e-12
 
 
+@pytest.mark.slow  # a heavy run: the slow set (python -m pytest -m slow), which CI runs too
 def test_a_killed_worker_leaves_every_task_in_the_table_exactly_once(tmp_path, cluster):
     from dask.distributed import Client
 
@@ -251,6 +252,7 @@ def test_list_keys_and_uniform_durations_sweep_and_summarise(tmp_path, cluster):
     assert "4 of 4 tasks" in text and "figures/ratios.png" in text
 
 
+@pytest.mark.slow  # a heavy run: the slow set (python -m pytest -m slow), which CI runs too
 def test_a_scheduler_and_a_worker_started_apart_are_reached_by_address(tmp_path, cli):
     dask = Path(sys.executable).parent / "dask"
     file = tmp_path / "scheduler.json"
@@ -282,6 +284,7 @@ def test_a_scheduler_and_a_worker_started_apart_are_reached_by_address(tmp_path,
                 p.wait(timeout=30)
 
 
+@pytest.mark.slow  # a heavy run: the slow set (python -m pytest -m slow), which CI runs too
 def test_tune_picks_the_least_energy_setting_and_writes_a_config_that_reproduces_it(tmp_path, cluster):
     ranges = {"prediction_step": [0.5, 1.0], "horizon": [2], "update_interval": [0.5]}
     t = tune(PAPER / "sim1.yaml", tmp_path / "out", ranges, with_global=False, scheduler=cluster.scheduler_address)
