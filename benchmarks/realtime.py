@@ -52,7 +52,7 @@ def main(n_panda: int = 20, at_tick: bool = False) -> None:
             print(f"{label:8} {planner:10} tick p50 {np.percentile(rest, 50):.3f} p99 {np.percentile(rest, 99):.3f} "
                   f"max {rest.max():.3f} ms (tick {k}, {k % 50} past an update); first tick {ms[0]:.2f} ms; "
                   f"{run.prepared} prepared; compute p99 {np.percentile(cs, 99):.3f} max {cs.max():.3f} ms; "
-                  f"late {run.counts['late_windows']}; energy vs batch {rel:.1e}", flush=True)
+                  f"late {run.counts['late_windows']}; energy vs batch {rel:.1e}; {run.result.status}", flush=True)
             worst["p99"] = max(worst["p99"], float(np.percentile(rest, 99)))
             worst["max"] = max(worst["max"], float(rest.max()))
             worst["c99"] = max(worst["c99"], float(np.percentile(cs, 99)))
