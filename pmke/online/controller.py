@@ -157,6 +157,7 @@ class Controller:
         if self._prepared is not None:
             cmd, self._prepared = self._prepared, None
         else:
+            self._launch(self.loop.i)
             cmd = self._advance(deadline)
         self.ticks += 1
         return cmd
@@ -180,15 +181,13 @@ class Controller:
     def _settled(self, i: int) -> bool:
         if self.path.until < (i + 1) * self.dt - SNAP:
             return False  # its target can still come: the tick reads it
-        pred = self.predictor
-        if pred is None or i % pred.every or (i * self.dt > pred.last_start + 1e-9 and pred.spline is not None):
-            return True  # no window installs at step i
+        if self.predictor is None or not self.predictor.updates_at(i):
+            return True
         return self._worker is not None and self._worker.ready(i)  # in the tick, a window sees what it has
 
     def _advance(self, deadline: float | None) -> Command:
-        """IK step ``loop.i``: the command at t_{i+1}."""
+        """IK step ``loop.i``: the command at t_{i+1} (its window launched by the caller)."""
         i = self.loop.i
-        self._launch(i)
         self._deadline = deadline
         t_next = (i + 1) * self.dt
         degraded = self.path.until < t_next - SNAP

@@ -125,6 +125,7 @@ class _Worker:
         self.owner, self.ahead, self.every = owner, ahead, owner.predictor.every
         self.results: dict[int, Any] = {}
         self.in_flight, self.dead = 0, False  # jobs handed over and not answered; the worker gone
+        self._window: tuple[int, np.ndarray | None] = (-1, None)  # the next update tick's window times
 
     def launch_ahead(self, j: int, now: bool = False) -> None:
         """Before step j: start the next update tick's window if it is at most ``ahead`` ticks away and the
@@ -136,11 +137,11 @@ class _Worker:
         owner = self.owner
         pred, dt, path, loop = owner.predictor, owner.dt, owner.path, owner.loop
         i = -(-j // self.every) * self.every
-        if i in self.results or i - j > self.ahead or i >= owner.n_steps:
+        if i in self.results or i - j > self.ahead or i >= owner.n_steps or not pred.updates_at(i):
             return
-        if i * dt > pred.last_start + 1e-9 and pred.spline is not None:
-            return  # past the last update
-        window = Predictor._window_times(pred, i * dt)
+        if self._window[0] != i:  # the same times each tick until it launches
+            self._window = (i, Predictor._window_times(pred, i * dt))
+        window = self._window[1]
         if path.until <= i * dt + SNAP or (not now and path.until < window[-1] - SNAP):
             return  # not yet: a window launched with part of its samples would be cut short for nothing
         if self.dead or self.in_flight >= BACKLOG:

@@ -36,10 +36,15 @@ def at_least(A: np.ndarray, b: np.ndarray, soft: bool = False) -> Rows:
     return Rows(A, b, np.full(len(b), INF), "soft" if soft else "inequality")
 
 
+def unit_scaled(W: np.ndarray) -> np.ndarray:
+    """``W`` scaled to a unit mean diagonal: the same minimiser, numbers near 1 whatever the arm's inertia units."""
+    return W / np.mean(np.diag(W))
+
+
 def step_metric(W: np.ndarray | None, dq0: np.ndarray | None, n: int) -> tuple[np.ndarray, np.ndarray]:
     """The IK step's objective ``(dq - d0)' Wn (dq - d0)`` as the QP's take it: ``Wn`` the step's metric scaled to a
     unit mean diagonal (the identity without one) and ``d0`` the secondary step (zeros without one)."""
-    return (np.eye(n) if W is None else W / np.mean(np.diag(W))), (np.zeros(n) if dq0 is None else dq0)
+    return (np.eye(n) if W is None else unit_scaled(W)), (np.zeros(n) if dq0 is None else dq0)
 
 
 def solve_qp(H: np.ndarray, f: np.ndarray, lo: np.ndarray, hi: np.ndarray, *blocks: Rows) -> np.ndarray | None:

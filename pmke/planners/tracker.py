@@ -82,6 +82,7 @@ from pmke.model.interface import ArmModel
 from pmke.model.near import NearCache
 from pmke.planners.dampers import avoid
 from pmke.planners.effort import keep_effort
+from pmke.planners.qp import unit_scaled
 
 _TASK_SLACK = 1e-6  # relative task residual a clamped step may leave before the secondary step yields
 
@@ -232,7 +233,7 @@ class Tracker:
         if W is None:
             return self._least(J, e, d0, damped)
         if self._factor[0] is not W:  # a step's solve and its correction share W(q): one factorisation
-            self._factor = (W, np.linalg.cholesky(W / np.mean(np.diag(W))))
+            self._factor = (W, np.linalg.cholesky(unit_scaled(W)))
         L = self._factor[1]
         Jt = _triangular(L, J.T, lower=True).T  # J L^-T
         u0 = None if d0 is None else L.T @ d0

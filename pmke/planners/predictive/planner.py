@@ -96,12 +96,15 @@ class Predictor:
         self.failed = self.clearance_dropped = 0
         self.messages: list[str] = []
 
+    def updates_at(self, i: int) -> bool:
+        """Whether a window installs at step i: an update tick up to the last start (and any update tick while
+        no window has succeeded yet)."""
+        return i % self.every == 0 and (i * self.cfg.dt <= self.last_start + 1e-9 or self.spline is None)
+
     def secondary(self, i: int, q: np.ndarray, qd_hist: np.ndarray, robot: ArmModel) -> np.ndarray | None:
         """The null-space vector of step i (``robot``: the model at this step, a free base anchored at ``q``)."""
-        dt = self.cfg.dt
-        t = i * dt
-        if i % self.every == 0 and (t <= self.last_start + 1e-9 or self.spline is None):
-            self._update(t, q, qd_hist, robot)
+        if self.updates_at(i):
+            self._update(i * self.cfg.dt, q, qd_hist, robot)
         if self.spline is None:
             return None
         if i - self.pred_from >= len(self.pred):
