@@ -57,6 +57,21 @@ def test_distances_agree_with_coal_called_directly():
         assert d[k] == pytest.approx(expected, abs=1e-7)
 
 
+def test_a_distance_does_not_depend_on_the_queries_before_it():
+    """coal warm-starts GJK from a request's last answer unless told not to; with the warm start, about half of
+    random Panda configurations read other last bits after other queries, and a window replayed elsewhere
+    (the online worker) departs from the tick's own."""
+    cfg = pmke.load_config(pmke.__path__[0] + "/../configs/arms/panda_line.yaml")
+    cm = cfg.robot.collision
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        q = cfg.robot.geometry_configuration(cfg.q_init + rng.uniform(-1.0, 1.0, 7))
+        first = cm.distances(q)
+        for _ in range(2):
+            cm.distances(cfg.robot.geometry_configuration(cfg.q_init + rng.uniform(-1.0, 1.0, 7)))
+        np.testing.assert_array_equal(cm.distances(q), first)
+
+
 @pytest.mark.parametrize("name", ["panda_line", "sim4_free"])
 def test_distance_gradients_equal_central_differences(name):
     folder = "space" if name.endswith("free") else "arms"

@@ -16,6 +16,19 @@ from pmke.online import Controller, StreamError, workers
 from helpers import ARMS, PAPER, space_config
 
 
+# benchmarks/realtime.py's Panda path 17 (random_panda.py, seed 1): a circle that brings the hand within 1 cm of
+# the arm's own links. Before coal's warm start was turned off, the worker's replay of its windows asked coal in
+# another order than batch planning and departed from it by 3e-7 rad.
+NEAR_ITSELF = {
+    "robot": {"name": "panda", "task": "xyz", "q_init": [
+        0.17389738088498774, -0.9643475887238778, -0.2926928199025734, -2.7194002554635874, -0.2601315696819011,
+        1.3241389733788531, 0.8149756636574341]},
+    "path": {"type": "circle", "radius": 0.08304550920570253, "duration": 10.0,
+             "center_direction": [-0.8097659387788692, -0.5286298309011859, 0.2546166260772463],
+             "normal": [-0.16720644384595443, -0.20804955957595025, -0.9637205953473459]},
+    "planner": {"name": "pmke"}}
+
+
 def _path(config):
     cfg = config if isinstance(config, pmke.Config) else pmke.load_config(config)
     t = np.arange(cfg.path.steps(cfg.dt) + 1) * cfg.dt
@@ -32,10 +45,13 @@ def _stream(ctrl: Controller, t, x, upto: float = np.inf) -> list:
 @pytest.mark.parametrize("config,planner", [
     (PAPER / "sim1.yaml", "lsv"), (PAPER / "sim1.yaml", "wpinv"), (PAPER / "sim1.yaml", "pmke"),
     (PAPER / "sim1.yaml", "pmke_paper"), (ARMS / "panda_line.yaml", "lsv"), (ARMS / "panda_line.yaml", "wpinv"),
-    (ARMS / "panda_line.yaml", "pmke"), (ARMS / "panda_line.yaml", "pmke_paper"), ("sim2_free small", "pmke")])
+    (ARMS / "panda_line.yaml", "pmke"), (ARMS / "panda_line.yaml", "pmke_paper"), ("sim2_free small", "pmke"),
+    ("panda near itself", "pmke_paper")])
 def test_the_stream_is_batch_planning_when_no_window_is_late(config, planner):
     if config == "sim2_free small":  # a free base, on 200 IK steps: the same claim on any path
         config = space_config("sim2_free", small=True)
+    if config == "panda near itself":  # its windows' clearance terms ask coal the most (they once read other bits)
+        config = pmke.config_from_dict(NEAR_ITSELF)
     _, t, x = _path(config)
     batch = pmke.plan(config, planner).motion
     with Controller(config, planner) as ctrl:

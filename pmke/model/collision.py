@@ -36,6 +36,7 @@ from pmke.model.inertia_bound import joint_travel
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 GJK_TOLERANCE = 1e-9  # m
+_BOX_GUESS, _DEFAULT_GUESS = coal.GJKInitialGuess.BoundingVolumeGuess, coal.GJKInitialGuess.DefaultGuess
 SHAPES = ("box", "sphere", "cylinder", "capsule", "plane", "mesh")
 
 
@@ -129,14 +130,25 @@ class CollisionModel:
         self.pmodel, self.geom, self.settings, self.obstacles = pmodel, geom, settings, obstacles
         self.data = pmodel.createData()
         self.gdata = pin.GeometryData(geom)
-        for req in self.gdata.distanceRequests:  # tight: the distances' derivatives come from their witness points
-            req.gjk_tolerance = req.epa_tolerance = GJK_TOLERANCE
         objects = geom.geometryObjects
         self.body = [body_name(pmodel, g) for g in objects]
         self.pairs = np.array([[p.first, p.second] for p in geom.collisionPairs], int).reshape(-1, 2)
         self.names = [(self.body[a], self.body[b]) for a, b in self.pairs]
+        self._guesses([_bounded(g.geometry) for g in objects])
         self._reach = _reach_coefficients(pmodel, geom)
         self._unbounded = not np.all(np.isfinite(self._reach))
+
+    def _guesses(self, bounded: list[bool]) -> None:
+        """Tight GJK tolerances (the gradients use the witness points), and GJK started from the two bodies'
+        bounding-box centres, not from the request's last answer (Pinocchio's default): a distance is then a
+        function of the configuration alone, so a window replayed in the online worker reads the tick's bits,
+        and nearly as fast (a halfspace has no centre; coal solves its pairs in closed form anyway)."""
+        with warnings.catch_warnings():  # coal marks the flag deprecated, yet Pinocchio's requests set it
+            warnings.simplefilter("ignore", DeprecationWarning)
+            for req, (a, b) in zip(self.gdata.distanceRequests, self.pairs, strict=True):
+                req.gjk_tolerance = req.epa_tolerance = GJK_TOLERANCE
+                req.enable_cached_gjk_guess = False
+                req.gjk_initial_guess = _BOX_GUESS if bounded[a] and bounded[b] else _DEFAULT_GUESS
 
     @property
     def margin(self) -> float:
@@ -197,6 +209,12 @@ class CollisionModel:
         else:
             move = self._reach @ dv
         return move[self.pairs[:, 0]] + move[self.pairs[:, 1]]
+
+
+def _bounded(geometry: coal.CollisionGeometry) -> bool:
+    """Whether the body has a finite bounding box (computed here: the initial guesses read its centre)."""
+    geometry.computeLocalAABB()
+    return bool(np.isfinite(geometry.aabb_radius))
 
 
 def body_name(pmodel: pin.Model, g: pin.GeometryObject) -> str:
