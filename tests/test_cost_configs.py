@@ -9,7 +9,7 @@ import yaml
 
 import pmke
 
-from helpers import ROOT
+from helpers import ROOT, small_raw
 
 COSTS_DIR = ROOT / "configs" / "costs"
 CONFIGS = sorted(p.stem for p in COSTS_DIR.glob("*.yaml"))
@@ -18,16 +18,21 @@ PLANNERS = ("lsv", "wpinv", "pmke", "global")
 # sim 2 under electrical energy; sim 1 under torque stays in the default suite.
 HEAVY = {"panda_line_torque", "ur5_line_electrical", "sim2_electrical"}
 BY_WEIGHT = [pytest.param(n, marks=pytest.mark.slow) if n in HEAVY else n for n in CONFIGS]
+# Their claims hold on any problem: the two heaviest are checked on a coarser IK step (s), 20-50 s each.
+COARSER = {"panda_line_torque": 0.02, "ur5_line_electrical": 0.05}
 
 
 @cache
-def _config(name: str) -> pmke.Config:
-    return pmke.load_config(COSTS_DIR / f"{name}.yaml")
+def _config(name: str, full: bool = False) -> pmke.Config:
+    path = COSTS_DIR / f"{name}.yaml"
+    if full or name not in COARSER:
+        return pmke.load_config(path)
+    return pmke.config_from_dict(small_raw(path, dt=COARSER[name], random_starts=None), base=COSTS_DIR, source=path)
 
 
 @cache
-def _plan(name: str, planner: str) -> pmke.Result:
-    return pmke.plan(_config(name), planner)
+def _plan(name: str, planner: str, full: bool = False) -> pmke.Result:
+    return pmke.plan(_config(name, full), planner)
 
 
 def _results(name: str, planners: tuple[str, ...] = PLANNERS) -> tuple[str, dict[str, pmke.Result]]:
@@ -69,7 +74,7 @@ def test_the_finer_torque_window_on_the_panda_tracks_only_with_brakeable_steerin
     window's 2610, a third run this test leaves to the docs to keep CI short)."""
     raw = yaml.safe_load((COSTS_DIR / "panda_line_torque.yaml").read_text())
     assert raw["planner"]["pmke"]["prediction_step"] == 0.5 and raw["planner"]["pmke"]["steering_brake"] == 0.25
-    braked = _plan("panda_line_torque", "pmke")
+    braked = _plan("panda_line_torque", "pmke", full=True)
     del raw["planner"]["pmke"]["steering_brake"]
     unbraked = pmke.plan(pmke.config_from_dict(raw, base=COSTS_DIR), "pmke")
     assert unbraked.status == "tracking_failed"

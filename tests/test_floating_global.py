@@ -40,11 +40,13 @@ def test_base_map_jacobians_are_the_derivatives_of_the_base_map(name):
     assert np.max(np.abs(Aq)) > 0.1  # the base does follow the joints
 
 
-# The planar base on GLOBAL's small problem (200 samples, no random starts) in the default suite; the
-# free-flyer's small problem and every config at full length in the slow set.
-RUNS = ([pytest.param("sim1_free", True, id="sim1_free-small"),
-         pytest.param("panda_free", True, id="panda_free-small", marks=pytest.mark.slow)]
-        + [pytest.param(n, False, id=n, marks=pytest.mark.slow) for n in CONFIGS])
+# The planar base on GLOBAL's small problem (200 samples, no random starts) in the default suite; in the slow
+# set every other config on its small problem, and one planar and the free-flyer's config at full length (the
+# others at full length took 30-90 s each: docs/space.md has their figures).
+FULL = ("sim1_free", "panda_free")
+RUNS = ([pytest.param("sim1_free", True, id="sim1_free-small")]
+        + [pytest.param(n, True, id=f"{n}-small", marks=pytest.mark.slow) for n in CONFIGS if n != "sim1_free"]
+        + [pytest.param(n, False, id=n, marks=pytest.mark.slow) for n in FULL])
 
 
 @pytest.mark.parametrize("name,small", RUNS)
