@@ -15,7 +15,6 @@ from pmke.online import Controller, StreamError, workers
 
 from helpers import ARMS, PAPER, space_config
 
-
 # benchmarks/realtime.py's Panda path 17 (random_panda.py, seed 1): a circle that brings the hand within 1 cm of
 # the arm's own links. Before coal's warm start was turned off, the worker's replay of its windows asked coal in
 # another order than batch planning and departed from it by 3e-7 rad.
