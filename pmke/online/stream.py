@@ -89,19 +89,21 @@ def run_stream(config: Config | dict | str | Path, planner: str | None = None, r
     sys.setswitchinterval(SWITCH)  # a thread worker hands the interpreter back within this, not Python's 5 ms
     gc.collect()
     gc.freeze()  # what is loaded stays out of the collector's passes: a pass over it in a tick took ~10 ms
-    start = time.perf_counter()
+    start = zero = time.perf_counter()  # zero: the schedule's origin, once the first tick is done
     try:
         for i in range(ctrl.n_steps):
             while pushed < len(t) and t[pushed] <= (i + 1) * ctrl.dt + lead:
                 ctrl.push(t[pushed], x[pushed])
                 pushed += 1
-            due = start + i * period
+            due = zero + i * period
             if realtime:
                 _wait_until(due)
             began = time.perf_counter()
             # the first tick waits for its window (the run starts once the first prediction is there)
             ctrl.step(deadline=began + period / 2 if realtime and i else None)
             latency[i] = time.perf_counter() - began
+            if not i:  # the arm starts once the first prediction is there: the schedule too, else the
+                zero = began + latency[0]  # first window's wait would come out of the second window's time
             if not ahead:
                 compute[i] = latency[i]
             if i + 1 < ctrl.n_steps and not at_tick:  # after the tick: the gap is the next step's
