@@ -23,6 +23,7 @@ Algorithms over any model are functions here, as in Pinocchio (:func:`project`).
 
 from __future__ import annotations
 
+import math
 from typing import Protocol, runtime_checkable
 
 import numpy as np
@@ -72,19 +73,29 @@ def project(model: ArmModel, q: np.ndarray, x: np.ndarray, iters: int = 15, tol:
     joint position limits. Returns the configuration and whether the task error
     fell below 1e-9.
     """
+    return project_with_jacobian(model, q, x, iters, tol, max_step, damping, within_limits)[:2]
+
+
+def project_with_jacobian(model: ArmModel, q: np.ndarray, x: np.ndarray, iters: int = 15, tol: float = 1e-11,
+                          max_step: float = 0.5, damping: float = 1e-12, within_limits: bool = False
+                          ) -> tuple[np.ndarray, bool, np.ndarray | None]:
+    """:func:`project`, and the task Jacobian at the answer where the iterations met ``tol`` (else None): a
+    caller that needs it next (a continuation step) saves a kinematics pass."""
     q = np.array(q, float)
+    # the methods, not np.max or np.linalg.norm (the same arithmetic): their wrappers cost more than the numbers
+    reg = damping * np.eye(model.m)
     for _ in range(iters):
         placement, J = model.kinematics(q)
         e = model.task_error(placement, x)
-        if np.max(np.abs(e)) < tol:
-            return q, True
-        step = J.T @ np.linalg.solve(J @ J.T + damping * np.eye(len(e)), e)
-        norm = float(np.linalg.norm(step))
+        if np.abs(e).max() < tol:
+            return q, True, J
+        step = J.T @ np.linalg.solve(J @ J.T + reg, e)
+        norm = math.sqrt(step.dot(step))
         q = model.integrate(q, step * (max_step / norm) if norm > max_step else step)
         if within_limits:
             q = np.clip(q, model.lower, model.upper)
     e = model.task_error(model.kinematics(q)[0], x)
-    return q, bool(np.all(np.isfinite(q)) and np.max(np.abs(e)) < 1e-9)
+    return q, bool(np.all(np.isfinite(q)) and np.max(np.abs(e)) < 1e-9), None
 
 
 def project_rows(model: ArmModel, Q: np.ndarray, X: np.ndarray, iters: int = 15, tol: float = 1e-11,

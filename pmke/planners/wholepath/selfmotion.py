@@ -12,6 +12,7 @@ energy ``dq^T (M_a + M_b) dq / (4 h)``, J s. GLOBAL uses the answer as one start
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 
 import numpy as np
@@ -19,7 +20,7 @@ from scipy.spatial import cKDTree
 
 from pmke.costs import VelocityMetricCost
 from pmke.model.collision import avoided
-from pmke.model.interface import ArmModel, project
+from pmke.model.interface import ArmModel, project_with_jacobian
 from pmke.planners import clock
 
 
@@ -32,8 +33,13 @@ def null_vector(J: np.ndarray) -> np.ndarray:
     else:
         cols = np.array([[c for c in range(n) if c != j] for j in range(n)])
         v = np.linalg.det(np.transpose(J[:, cols], (1, 0, 2))) * (-1.0) ** np.arange(n)
-    norm = float(np.linalg.norm(v))
+    norm = math.sqrt(v.dot(v))  # np.linalg.norm's arithmetic without its wrapper
     return v / norm if norm > 1e-12 else np.linalg.svd(J)[2][-1]
+
+
+def _length(d: np.ndarray) -> float:
+    """``np.linalg.norm(d)`` of a vector: the same sum and square root, without the wrapper."""
+    return math.sqrt(d.dot(d))
 
 
 def self_motion_nodes(model: ArmModel, x: np.ndarray, seeds: np.ndarray, lo: np.ndarray, hi: np.ndarray,
@@ -46,25 +52,25 @@ def self_motion_nodes(model: ArmModel, x: np.ndarray, seeds: np.ndarray, lo: np.
     """
     nodes: list[np.ndarray] = []
     for seed in seeds:
-        q0, ok = project(model, np.clip(seed, lo, hi), x)
+        q0, ok, J0 = project_with_jacobian(model, np.clip(seed, lo, hi), x)
         if not ok or np.any(q0 < lo) or np.any(q0 > hi):
             continue
         if nodes and np.min(np.linalg.norm(model.difference(np.array(nodes), q0), axis=1)) < 1.5 * step:
             continue
         nodes.append(q0)
         for sign in (1.0, -1.0):
-            q, v_prev, closed = q0, None, False
-            while len(nodes) < cap:
-                v = null_vector(model.jacobian(q))
+            q, Jq, v_prev, closed = q0, J0, None, False
+            while len(nodes) < cap:  # J at q from its projection where it has it: the same numbers, one pass less
+                v = null_vector(model.jacobian(q) if Jq is None else Jq)
                 v = v * (sign if v_prev is None else np.sign(v @ v_prev) or 1.0)
-                q1, ok = project(model, model.integrate(q, step * v), x, iters=8)
-                if not ok or np.any(q1 < lo) or np.any(q1 > hi) or np.linalg.norm(model.difference(q, q1)) > 3 * step:
+                q1, ok, J1 = project_with_jacobian(model, model.integrate(q, step * v), x, iters=8)
+                if not ok or np.any(q1 < lo) or np.any(q1 > hi) or _length(model.difference(q, q1)) > 3 * step:
                     break
-                if v_prev is not None and np.linalg.norm(model.difference(q0, q1)) < 0.75 * step:
+                if v_prev is not None and _length(model.difference(q0, q1)) < 0.75 * step:
                     closed = True
                     break
                 nodes.append(q1)
-                q, v_prev = q1, v
+                q, Jq, v_prev = q1, J1, v
             if closed:
                 break
     return np.array(nodes).reshape(-1, model.nv)
