@@ -4,9 +4,9 @@ step's dampers (:mod:`pmke.planners.dampers`) and of the windows' clearance pena
 A tracking loop asks at every IK step, and mostly nothing is near. :class:`NearCache` keeps the distances
 last computed, at ``q_ref``; by :meth:`pmke.model.collision.CollisionModel.step_bound` no pair's distance can
 have fallen by more than ``B(q_ref, q)`` on the way to ``q`` (m), so where ``d_ref - B(q_ref, q)`` keeps every
-pair at or beyond the distance asked about, nothing is near and coal is not called: the same pairs for less.
-(coal starts each query from its last one, so a skipped query can move the next answer in its last bits,
-about 1e-17 m: nothing a run shows to 10 digits.)
+pair at or beyond the distance asked about, nothing is near and coal is not called: the same pairs for less
+(a distance depends on the configuration alone, :class:`pmke.model.collision.CollisionModel`, so a skipped
+query changes no later answer).
 """
 
 from __future__ import annotations
