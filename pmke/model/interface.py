@@ -82,7 +82,8 @@ def project_with_jacobian(model: ArmModel, q: np.ndarray, x: np.ndarray, iters: 
     """:func:`project`, and the task Jacobian at the answer where the iterations met ``tol`` (else None): a
     caller that needs it next (a continuation step) saves a kinematics pass."""
     q = np.array(q, float)
-    # the methods, not np.max or np.linalg.norm (the same arithmetic): their wrappers cost more than the numbers
+    # the methods, not np.max or np.linalg.norm (the same arithmetic on these fresh, contiguous vectors): their
+    # wrappers cost more than the numbers
     reg = damping * np.eye(model.m)
     for _ in range(iters):
         placement, J = model.kinematics(q)

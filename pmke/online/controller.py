@@ -11,7 +11,7 @@ Pinocchio data: the same arithmetic, so the same bits), solves the window there 
 whole. Tick i then installs it, or, when it
 is not ready by the tick's deadline, goes on with the previous spline (the paper's rule for a failed
 update) and counts the window *late*. Without a deadline (a run as fast as it can, or a test) the tick
-waits: no window is late, and the streamed motion is batch ``pmke.plan``'s (to coal's last bits: docs/online.md).
+waits: no window is late, and the streamed motion is batch ``pmke.plan``'s, to the bit (docs/online.md).
 
 **The tick need not compute at all.** A step's command depends only on the arm's state, which the step
 before makes, and on its target: once the target is pushed (and at an update tick, once its window is

@@ -33,12 +33,13 @@ def null_vector(J: np.ndarray) -> np.ndarray:
     else:
         cols = np.array([[c for c in range(n) if c != j] for j in range(n)])
         v = np.linalg.det(np.transpose(J[:, cols], (1, 0, 2))) * (-1.0) ** np.arange(n)
-    norm = math.sqrt(v.dot(v))  # np.linalg.norm's arithmetic without its wrapper
+    norm = math.sqrt(v.dot(v))  # np.linalg.norm's arithmetic on a contiguous vector, without its wrapper
     return v / norm if norm > 1e-12 else np.linalg.svd(J)[2][-1]
 
 
 def _length(d: np.ndarray) -> float:
-    """``np.linalg.norm(d)`` of a vector: the same sum and square root, without the wrapper."""
+    """``np.linalg.norm(d)`` of a contiguous vector (norm copies a strided one first, and may then sum in
+    another order): the same sum and square root, without the wrapper."""
     return math.sqrt(d.dot(d))
 
 
