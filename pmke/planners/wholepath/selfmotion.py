@@ -24,6 +24,12 @@ from pmke.model.interface import ArmModel, project_with_jacobian
 from pmke.planners import clock
 
 
+def _length(d: np.ndarray) -> float:
+    """``np.linalg.norm(d)`` of a contiguous vector (norm copies a strided one first, and may then sum in
+    another order): the same sum and square root, without the wrapper."""
+    return math.sqrt(d.dot(d))
+
+
 def null_vector(J: np.ndarray) -> np.ndarray:
     """Unit null vector of an (n-1) x n matrix: the generalised cross product of its rows."""
     n = J.shape[1]
@@ -33,14 +39,8 @@ def null_vector(J: np.ndarray) -> np.ndarray:
     else:
         cols = np.array([[c for c in range(n) if c != j] for j in range(n)])
         v = np.linalg.det(np.transpose(J[:, cols], (1, 0, 2))) * (-1.0) ** np.arange(n)
-    norm = math.sqrt(v.dot(v))  # np.linalg.norm's arithmetic on a contiguous vector, without its wrapper
+    norm = _length(v)
     return v / norm if norm > 1e-12 else np.linalg.svd(J)[2][-1]
-
-
-def _length(d: np.ndarray) -> float:
-    """``np.linalg.norm(d)`` of a contiguous vector (norm copies a strided one first, and may then sum in
-    another order): the same sum and square root, without the wrapper."""
-    return math.sqrt(d.dot(d))
 
 
 def self_motion_nodes(model: ArmModel, x: np.ndarray, seeds: np.ndarray, lo: np.ndarray, hi: np.ndarray,
