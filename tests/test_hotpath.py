@@ -54,6 +54,7 @@ def test_the_bound_it_trusts_is_never_beaten_along_the_walk():
     for q in walk[1:]:
         qpin = robot.to_pin(q)
         assert np.all(cm.distances(qpin) >= d_ref - cm.step_bound(ref, qpin) - 1e-9)
+        assert cm.worst_step_bound(ref, qpin) >= cm.step_bound(ref, qpin).max()  # the one bound for all pairs
 
 
 def test_the_clearance_penalty_with_its_caches_is_the_penalty_without_them():

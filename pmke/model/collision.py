@@ -133,10 +133,15 @@ class CollisionModel:
         objects = geom.geometryObjects
         self.body = [body_name(pmodel, g) for g in objects]
         self.pairs = np.array([[p.first, p.second] for p in geom.collisionPairs], int).reshape(-1, 2)
+        self._first, self._second = self.pairs[:, 0].copy(), self.pairs[:, 1].copy()  # step_bound's, contiguous
         self.names = [(self.body[a], self.body[b]) for a, b in self.pairs]
         self._guesses([_bounded(g.geometry) for g in objects])
         self._reach = _reach_coefficients(pmodel, geom)
         self._unbounded = not np.all(np.isfinite(self._reach))
+        # the largest coefficient of any pair's bound, per coordinate: one dot product bounds every pair at once
+        pair_reach = self._reach[self._first] + self._reach[self._second]
+        self.worst_reach = (None if self._unbounded or not len(self.pairs)
+                            else pair_reach.max(axis=0) * (1 + 1e-12))
 
     def _guesses(self, bounded: list[bool]) -> None:
         """Tight GJK tolerances (the gradients use the witness points), and GJK started from the two bodies'
@@ -198,6 +203,14 @@ class CollisionModel:
                 out[r] += sign * n @ (J[:3] - pin.skew(lever) @ J[3:])
         return out
 
+    def worst_step_bound(self, q0: np.ndarray, q1: np.ndarray) -> float:
+        """A bound (m) on how much any pair's distance can fall between ``q0`` and ``q1``, at least every pair's
+        :meth:`step_bound` (``worst_reach @ |dv|``, rounded up): one dot product where that needs one a pair;
+        inf where some body's reach is not bounded."""
+        if self.worst_reach is None:
+            return np.inf
+        return float(self.worst_reach @ np.abs(pin.difference(self.pmodel, q0, q1))) * (1 + 1e-12) + 1e-15
+
     def step_bound(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
         """For every pair, a bound (m) on how much its distance can fall between ``q0`` and ``q1`` (model
         configurations) along Pinocchio's interpolation: the sum of the two bodies' largest point displacements,
@@ -208,7 +221,7 @@ class CollisionModel:
                 move = np.nansum(self._reach * dv, axis=1)
         else:
             move = self._reach @ dv
-        return move[self.pairs[:, 0]] + move[self.pairs[:, 1]]
+        return move[self._first] + move[self._second]
 
 
 def _bounded(geometry: coal.CollisionGeometry) -> bool:

@@ -6,7 +6,8 @@ last computed, at ``q_ref``; by :meth:`pmke.model.collision.CollisionModel.step_
 have fallen by more than ``B(q_ref, q)`` on the way to ``q`` (m), so where ``d_ref - B(q_ref, q)`` keeps every
 pair at or beyond the distance asked about, nothing is near and coal is not called: the same pairs for less
 (a distance depends on the configuration alone, :class:`pmke.model.collision.CollisionModel`, so a skipped
-query changes no later answer).
+query changes no later answer). One bound for all pairs, ``d_min - max_pairs B``, is tried first: one dot
+product where the per-pair bound takes several calls.
 """
 
 from __future__ import annotations
@@ -21,16 +22,20 @@ class NearCache:
     def __init__(self) -> None:
         self.q_ref: np.ndarray | None = None
         self.d_ref = np.zeros(0)
+        self.d_min = np.inf  # the nearest pair's distance at q_ref
 
     def none_near(self, cm, qpin: np.ndarray, below: float) -> bool:  # noqa: ANN001 - a CollisionModel
         """Whether every pair is surely at least ``below`` away at ``qpin``."""
         if self.q_ref is None or len(self.q_ref) != len(qpin):
             return False
+        if self.d_min - cm.worst_step_bound(self.q_ref, qpin) >= below:  # surely, by one bound for all pairs
+            return True
         lower = self.d_ref - cm.step_bound(self.q_ref, qpin)
         return not lower.size or bool(lower.min() >= below)  # the method: np.min's wrapper costs more here
 
     def seen(self, qpin: np.ndarray, d: np.ndarray) -> None:
         self.q_ref, self.d_ref = qpin.copy(), d
+        self.d_min = float(d.min()) if d.size else np.inf
 
 
 def near_gradients(model, q: np.ndarray, below: float, cache: NearCache | None = None  # noqa: ANN001

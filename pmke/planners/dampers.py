@@ -24,6 +24,8 @@ def dampers(tracker: Tracker, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np
     ``d`` (k,, m); none when nothing is near."""
     s = tracker.collision.settings
     d, A = near_gradients(tracker.robot, q, s.margin + s.influence, tracker.near)
+    if not len(d):  # the usual case: nothing near, no rows (and no arithmetic on empty vectors)
+        return A, d, d
     return A, -s.damper_speed * tracker.dt * (d - s.margin) / s.influence, d
 
 
