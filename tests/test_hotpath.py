@@ -3,6 +3,8 @@ step, the window's clearance penalty with and without it, and the triangular sol
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pinocchio as pin
 import pytest
@@ -14,7 +16,7 @@ from pmke.model.near import NearCache, near_gradients
 from pmke.planners.penalty import ClearancePenalty
 from pmke.planners.tracker import _triangular
 
-from helpers import ARMS
+from helpers import ARMS, PAPER
 
 
 def _panda_walk(steps: int = 2000) -> tuple[object, np.ndarray]:
@@ -133,3 +135,127 @@ def test_the_step_bound_holds_on_a_slide_and_a_mimic_finger_so_no_near_pair_is_s
     cache.seen(start, cm.distances(start))
     d, _ = near_gradients(robot, touching, 0.05, cache)
     assert d.size and d.min() < 0
+
+
+def _box_per_side(tr, q: np.ndarray, dq_prev, steps_left, stop_change, c=None) -> tuple[np.ndarray, np.ndarray]:
+    """The step box of :meth:`Tracker.step_bounds`'s docstring, each side computed on its own (the oracle)."""
+    c, vmax = tr.max_change if c is None else c, tr.max_step
+    to_lower, to_upper = tr.lower - q, tr.upper - q
+    with np.errstate(invalid="ignore", over="ignore", divide="ignore"):
+        brake_hi = np.where(np.isfinite(c), c * (np.sqrt(2.25 + 2 * np.maximum(to_upper, 0) / c) - 1.5), np.inf)
+        brake_lo = np.where(np.isfinite(c), -c * (np.sqrt(2.25 + 2 * np.maximum(-to_lower, 0) / c) - 1.5), -np.inf)
+        lo = np.maximum(np.maximum(to_lower, -vmax), brake_lo)
+        hi = np.minimum(np.minimum(to_upper, vmax), brake_hi)
+        if steps_left is not None:
+            stop = (c if stop_change is None else stop_change) * steps_left
+            lo, hi = np.maximum(lo, -stop), np.minimum(hi, stop)
+    lo, hi = np.minimum(lo, 0.0), np.maximum(hi, 0.0)
+    if dq_prev is None or not np.all(np.isfinite(c)):
+        return lo, hi
+    return np.minimum(np.maximum(dq_prev - c, lo), hi), np.minimum(np.maximum(dq_prev + c, lo), hi)
+
+
+@pytest.mark.parametrize("config", [PAPER / "sim1.yaml", ARMS / "panda_line.yaml", ARMS / "kinova_line.yaml",
+                                    ARMS / "ur5_line.yaml"])
+def test_the_step_box_is_the_box_of_its_two_sides_computed_apart_to_the_bit(config):
+    """Both sides in one vector, and the speed limit alone where every joint is far from its limits (the Panda's
+    usual case), give the box of the per-side formula: against it at random configurations, from far inside to
+    a hair from a limit, with and without the previous step, the stop by the end and a slower effort stop."""
+    cfg = pmke.load_config(config)
+    tr = pmke.make_planner("lsv", cfg.settings("lsv")).tracker(cfg.robot, steering_brake=0.25)
+    rng = np.random.default_rng(7)
+    lower, upper = np.maximum(tr.lower, -10.0), np.minimum(tr.upper, 10.0)
+    far = 0
+    for k in range(400):
+        q = rng.uniform(lower, upper)
+        if k % 3 == 1:  # a hair to a few steps from a limit
+            side = rng.random(len(q)) < 0.5
+            gap = 10.0 ** rng.uniform(-9, -1, len(q))
+            q = np.where(side, lower + gap, upper - gap)
+        dq_prev = None if k % 4 == 0 else rng.uniform(-2, 2, len(q)) * tr.max_change
+        steps_left = [None, 1, 3, 40, 10**6][k % 5]
+        stop_change = tr.max_change * rng.uniform(0.1, 1, len(q)) if k % 7 == 3 and steps_left else None
+        got = tr.step_bounds(q, dq_prev, steps_left, stop_change)
+        want = _box_per_side(tr, q, dq_prev, steps_left, stop_change)
+        for g, w in zip(got, want, strict=True):
+            assert np.array_equal(g, w), (k, q, g, w)
+        steer = _box_per_side(tr, q, None, None, None, tr.steering_change)  # where the secondary step is kept
+        assert all(np.array_equal(g, w) for g, w in zip(tr.steering_bounds(q), steer, strict=True))
+        far += tr._far is not None and bool(np.all(np.minimum(q - tr.lower, tr.upper - q) > tr._far[: len(q)]))
+    if config.name == "panda_line.yaml":
+        assert far > 0  # the shortcut was taken, and checked
+
+
+@pytest.mark.filterwarnings("ignore:invalid value encountered")  # LAPACK's failure flag, before numpy's error
+def test_the_thin_svd_and_the_singular_values_are_numpys_to_the_bit():
+    from pmke.linalg import singular_values, thin_svd
+
+    rng = np.random.default_rng(3)
+    for m, n in [(2, 3), (3, 7), (6, 7), (6, 6), (1, 3), (3, 3)]:
+        for A in (rng.normal(size=(m, n)), np.asfortranarray(rng.normal(size=(m, n))),
+                  np.outer(rng.normal(size=m), rng.normal(size=n))):  # the last one of rank 1
+            for got, want in zip(thin_svd(A), np.linalg.svd(A, full_matrices=False), strict=True):
+                assert np.array_equal(got, want)
+            assert np.array_equal(singular_values(A), np.linalg.svd(A, compute_uv=False))
+    bad = np.full((2, 3), np.nan)
+    for fn in (thin_svd, singular_values):  # numpy's own verdict on a matrix it cannot factor
+        with pytest.raises(np.linalg.LinAlgError):
+            fn(bad)
+
+
+def test_a_placement_the_kinematics_returned_is_not_moved_by_later_kinematics():
+    robot = pmke.load_config(ARMS / "panda_line.yaml").robot
+    q = np.asarray(pmke.load_config(ARMS / "panda_line.yaml").q_init, float)
+    placement, _ = robot.kinematics(q)
+    before = placement.homogeneous.copy()
+    robot.kinematics(q + 0.3)
+    robot.frame_placement(q - 0.2)
+    assert np.array_equal(placement.homogeneous, before)
+    assert np.allclose(robot.kinematics(q)[0].homogeneous, before, rtol=0, atol=0)
+
+
+def test_the_factorisations_without_numpys_wrapper_are_numpys_to_the_bit():
+    from pmke.linalg import cholesky_lower, full_svd, solve_vector, try_cholesky
+
+    rng = np.random.default_rng(5)
+    for n in (1, 2, 3, 6, 7, 12):
+        B = rng.normal(size=(n, n))
+        S, b = B @ B.T + 1e-3 * np.eye(n), rng.normal(size=n)
+        assert np.array_equal(cholesky_lower(S), np.linalg.cholesky(S))
+        assert np.array_equal(try_cholesky(S), np.linalg.cholesky(S))
+        L = np.linalg.cholesky(S)
+        for a in (B, L, L.T):  # L.T: a transposed view, as the window's back substitution passes it
+            assert np.array_equal(solve_vector(a, b), np.linalg.solve(a, b))
+        A = rng.normal(size=(max(n - 1, 1), n))
+        for got, want in zip(full_svd(A), np.linalg.svd(A), strict=True):
+            assert np.array_equal(got, want)
+    indefinite = np.diag([1.0, -1.0, 2.0])
+    with pytest.warns(RuntimeWarning):  # LAPACK's failure flag, then numpy's own error
+        with pytest.raises(np.linalg.LinAlgError):
+            cholesky_lower(indefinite)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a damping loop expects the failure: no warning, no exception
+        assert try_cholesky(indefinite) is None
+    with pytest.warns(RuntimeWarning), pytest.raises(np.linalg.LinAlgError):
+        solve_vector(np.zeros((2, 2)), np.ones(2))
+
+
+@pytest.mark.parametrize("weighted", [False, True])
+def test_the_clamping_loop_started_from_the_solved_step_is_the_loop_that_solves_it_again(weighted):
+    """The IK step hands its unclamped step to the clamping loop as the loop's first pass: the same clamped step,
+    to the bit, as the loop solving that pass itself (random Panda Jacobians, boxes that cut 1 to 4 joints)."""
+    cfg = pmke.load_config(ARMS / "panda_line.yaml")
+    tr = pmke.make_planner("lsv", cfg.settings("lsv")).tracker(cfg.robot)
+    rng = np.random.default_rng(11)
+    clamped = 0
+    for _ in range(60):
+        q = rng.uniform(tr.lower, tr.upper)
+        J = cfg.robot.jacobian(q)
+        e, dq0 = rng.normal(size=3) * 1e-3, rng.normal(size=7) * 1e-3
+        W = cfg.robot.mass_matrix(q) if weighted else None
+        first = tr._weighted(J, e, dq0, W)[0]
+        lo, hi = -np.abs(first) * rng.uniform(0.3, 1.5, 7), np.abs(first) * rng.uniform(0.3, 1.5, 7)
+        want = tr._clamped(J, e, dq0, lo, hi, W)
+        assert np.array_equal(tr._clamped(J, e, dq0, lo, hi, W, first=first), want)
+        clamped += not np.array_equal(want, first)
+    assert clamped > 30

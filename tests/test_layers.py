@@ -13,9 +13,10 @@ from pathlib import Path
 from helpers import ROOT
 
 # Lowest first: a folder (a package) is a layer, and a module may import its own layer and the layers
-# below it. Only the public API and the named errors sit at the package's root.
+# below it. Only the public API, the named errors and the linear algebra under everything sit at the package's root.
 LAYERS = [
-    ["pmke.exceptions", "pmke.compat"],  # named errors; the old module paths (imported by name, not by ast)
+    ["pmke.exceptions", "pmke.compat", "pmke.linalg"],  # named errors; the old module paths (imported by name, not
+    # by ast); small dense linear algebra without numpy's wrapper (the model and the planners use it)
     ["pmke.model"],  # the model interface, the fixed arm, the free base, collision geometry, registry, motors
     ["pmke.paths", "pmke.costs"],  # end-effector paths; stage costs
     ["pmke.planners"],  # settings, the IK step, LSV, WPINV; predictive/ (PMKE), wholepath/ (GLOBAL)
@@ -28,7 +29,7 @@ LAYERS = [
     ["pmke_viz"],  # reads results; never imported by the planning core
     ["pmke.cli", "pmke.__main__"],  # the command line composes planning and artifacts
 ]
-ROOT_MODULES = {"pmke", "pmke.__main__", "pmke.api", "pmke.exceptions", "pmke.compat"}
+ROOT_MODULES = {"pmke", "pmke.__main__", "pmke.api", "pmke.exceptions", "pmke.compat", "pmke.linalg"}
 
 
 def _module_name(path: Path) -> str:

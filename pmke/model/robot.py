@@ -264,8 +264,7 @@ class Robot:
 def frame_jacobian(model: pin.Model, data: pin.Data, qpin: np.ndarray, fid: int) -> tuple[np.ndarray, pin.SE3]:
     """Frame ``fid``'s Jacobian (6 x nv, world-aligned) and placement at Pinocchio's configuration ``qpin``."""
     J6 = pin.computeFrameJacobian(model, data, qpin, fid, _LWA)
-    pin.updateFramePlacement(model, data, fid)
-    return J6, pin.SE3(data.oMf[fid])
+    return J6, pin.updateFramePlacement(model, data, fid)  # a copy (returned by value), not a view of data
 
 
 def frame_points(model: pin.Model, data: pin.Data, qpin: np.ndarray, fid: int, first: int = 0) -> np.ndarray:

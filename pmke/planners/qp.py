@@ -38,7 +38,8 @@ def at_least(A: np.ndarray, b: np.ndarray, soft: bool = False) -> Rows:
 
 def unit_scaled(W: np.ndarray) -> np.ndarray:
     """``W`` scaled to a unit mean diagonal: the same minimiser, numbers near 1 whatever the arm's inertia units."""
-    return W / np.mean(np.diag(W))
+    # trace / n is np.mean(np.diag(W)) to the bit (the same sum over the diagonal), without mean's wrapper
+    return W / (W.trace() / len(W))
 
 
 def step_metric(W: np.ndarray | None, dq0: np.ndarray | None, n: int) -> tuple[np.ndarray, np.ndarray]:

@@ -76,6 +76,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import get_lapack_funcs
 
+from pmke.linalg import cholesky_lower, singular_values, solve_vector, thin_svd
 from pmke.model.collision import avoided
 from pmke.model.inertia_bound import mass_diagonal_bound
 from pmke.model.interface import ArmModel
@@ -83,6 +84,7 @@ from pmke.model.near import NearCache
 from pmke.planners.dampers import avoid
 from pmke.planners.effort import keep_effort
 from pmke.planners.qp import unit_scaled
+from pmke.planners.stepbox import BoxConstants, far_from_limits, frozen, stop_free
 
 _TASK_SLACK = 1e-6  # relative task residual a clamped step may leave before the secondary step yields
 
@@ -123,6 +125,18 @@ class Tracker:
         self._factor: tuple[np.ndarray | None, np.ndarray | None] = (None, None)  # the last W and its Cholesky factor
         self._all_finite_change = bool(np.all(np.isfinite(self.max_change)))
         self.steering_change = None if steering_brake is None else self.max_change * steering_brake
+        # _room's vectors of 2 n: the lower side then the upper, the lower one's sign flipped
+        twice = lambda v: np.concatenate((v, v))  # noqa: E731
+        self._limits, self._sides = np.concatenate((self.lower, self.upper)), np.repeat([-1.0, 1.0], robot.nv)
+        self._change2, self._max_step2 = twice(self.max_change), twice(self.max_step)
+        self._steering2 = None if steering_brake is None else twice(self.steering_change)
+        self._speed_room = frozen(self._max_step2.copy())
+        self._k = BoxConstants(2 * robot.nv)
+        span = robot.difference(self.lower, self.upper)
+        self._far = far_from_limits(self._max_step2, self._change2, span)
+        self._steering_far = None if steering_brake is None else far_from_limits(self._max_step2, self._steering2,
+                                                                                   span)
+        self._stop_free = stop_free(self.max_step, self.max_change)
         self.effort = robot.effort_limit if dt and np.any(np.isfinite(robot.effort_limit)) else None
         self._effort_stop_below = self._effort_stop_reach()
 
@@ -138,7 +152,7 @@ class Tracker:
 
         ``damped`` forces the choice (None: damped when sigma_min < threshold).
         """
-        U, s, Vt = np.linalg.svd(J, full_matrices=False)
+        U, s, Vt = thin_svd(J)
         smin = float(s[-1]) if len(s) else 0.0
         damped = smin < self.threshold if damped is None else damped
         inv = s / (s**2 + self.threshold**2) if damped else 1.0 / s
@@ -156,41 +170,49 @@ class Tracker:
         of the run: |dq| <= acceleration_limit dt^2 steps_left (``stop_change`` in place of
         acceleration_limit dt^2, where the motors' effort brakes more slowly).
         """
-        c = self.max_change
-        lo, hi = self._room(q, c, self._all_finite_change)
-        if steps_left is not None:
-            with np.errstate(invalid="ignore"):  # an inf limit times the steps left
-                stop = (c if stop_change is None else stop_change) * steps_left
-            lo, hi = np.maximum(lo, -stop), np.minimum(hi, stop)
-        lo, hi = np.minimum(lo, 0.0), np.maximum(hi, 0.0)
-        if dq_prev is None or not self._all_finite_change:
+        c, finite, n = self.max_change, self._all_finite_change, len(self.max_change)
+        room = self._room(q, self._change2, finite, self._far)
+        if steps_left is not None and (stop_change is not None or steps_left < self._stop_free):
+            both = self._change2 if stop_change is None else np.concatenate((stop_change, stop_change))
+            if finite and steps_left > 0:
+                stop = both * steps_left
+            else:
+                with np.errstate(invalid="ignore"):  # an inf limit times the steps left
+                    stop = both * steps_left
+            room = np.minimum(room, stop)
+        if room is not self._speed_room:  # that one is >= 0 already
+            room = np.maximum(room, self._k.zero)
+        lo, hi = -room[:n], room[n:]
+        if dq_prev is None or not finite:
             return lo, hi
         return np.minimum(np.maximum(dq_prev - c, lo), hi), np.minimum(np.maximum(dq_prev + c, lo), hi)
 
     def steering_bounds(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The box of :meth:`step_bounds` (no acceleration box, no stop by the end) with the braking at
         ``steering_brake`` times the deceleration: where the secondary step ``dq0`` is kept, (lo, hi)."""
-        c = self.steering_change
-        lo, hi = self._room(q, c, self._all_finite_change)
-        return np.minimum(lo, 0.0), np.maximum(hi, 0.0)
+        n = len(q)
+        room = np.maximum(self._room(q, self._steering2, self._all_finite_change, self._steering_far), self._k.zero)
+        return -room[:n], room[n:]
 
-    def _room(self, q: np.ndarray, c: np.ndarray, finite: bool) -> tuple[np.ndarray, np.ndarray]:
-        """The room positions, braking at ``c`` a step and speeds leave the step (``finite``: every c is)."""
+    def _room(self, q: np.ndarray, c2: np.ndarray, finite: bool, far: np.ndarray | None) -> np.ndarray:
+        """The room positions, braking at ``c2`` a step (the per-joint change, twice over) and speeds leave the
+        step (``finite``: every change is), as (-lo, hi) in one vector of 2 n: both sides in one pass of each
+        operation, the lower side's sign flipped, which is exact (max(a, b) = -min(-a, -b)), so the box is that
+        of the two sides apart. Where every joint is more than ``far`` from both limits
+        (:func:`~pmke.planners.stepbox.far_from_limits`) the speed limit alone binds, and the room is that,
+        with no braking computed."""
         # elementwise and exact (max, min, no reordered sums): a hot path, so no np.where, clip or errstate
-        # where every acceleration limit is finite, the usual case
-        to_lower, to_upper = self.robot.difference(q, self.lower), self.robot.difference(q, self.upper)
+        # where every acceleration limit is finite, the usual case; flat vectors, as numpy's broadcasting costs
+        to = self._sides * self.robot.difference(np.concatenate((q, q)), self._limits)
+        if far is not None and (to > far).all():  # rows (q - lower, upper - q)
+            return self._speed_room
         if finite:
-            brake_hi = c * (np.sqrt(2.25 + 2 * np.maximum(to_upper, 0) / c) - 1.5)
-            brake_lo = -c * (np.sqrt(2.25 + 2 * np.maximum(-to_lower, 0) / c) - 1.5)
+            k = self._k  # the constants as vectors: numpy converts a Python number at every call
+            brake = c2 * (np.sqrt(k.b2 + k.two * np.maximum(to, k.zero) / c2) - k.b)
         else:
             with np.errstate(invalid="ignore", over="ignore"):  # inf limits give inf rooms
-                brake_hi = np.where(np.isfinite(c), c * (np.sqrt(2.25 + 2 * np.maximum(to_upper, 0) / c) - 1.5),
-                                    np.inf)
-                brake_lo = np.where(np.isfinite(c), -c * (np.sqrt(2.25 + 2 * np.maximum(-to_lower, 0) / c) - 1.5),
-                                    -np.inf)
-        lo = np.maximum(np.maximum(to_lower, -self.max_step), brake_lo)
-        hi = np.minimum(np.minimum(to_upper, self.max_step), brake_hi)
-        return lo, hi
+                brake = np.where(np.isfinite(c2), c2 * (np.sqrt(2.25 + 2 * np.maximum(to, 0) / c2) - 1.5), np.inf)
+        return np.minimum(np.minimum(to, self._max_step2), brake)
 
     def _effort_stop(self, q: np.ndarray, steps_left: int | None) -> np.ndarray | None:
         """The change per step the effort limits can brake at, ``dt^2 effort / M_jj``, where below the
@@ -233,12 +255,12 @@ class Tracker:
         if W is None:
             return self._least(J, e, d0, damped)
         if self._factor[0] is not W:  # a step's solve and its correction share W(q): one factorisation
-            self._factor = (W, np.linalg.cholesky(unit_scaled(W)))
+            self._factor = (W, cholesky_lower(unit_scaled(W)))
         L = self._factor[1]
         Jt = _triangular(L, J.T, lower=True).T  # J L^-T
         u0 = None if d0 is None else L.T @ d0
         if damped is None:  # decided on J itself, as for the Euclidean step
-            damped = np.linalg.svd(J, compute_uv=False)[-1] < self.threshold
+            damped = singular_values(J)[-1] < self.threshold
         u, _, damped = self._least(Jt, e, u0, damped)
         return _triangular(L.T, u, lower=False), None, damped
 
@@ -251,12 +273,12 @@ class Tracker:
         if W is None:
             dq, smin, damped = self._least(J, e, dq0)
         else:
-            smin = float(np.linalg.svd(J, compute_uv=False)[-1])
+            smin = float(singular_values(J)[-1])
             damped = smin < self.threshold
             dq = self._weighted(J, e, dq0, W, damped)[0]
         if (dq <= hi).all() and (dq >= lo).all():  # the usual case: no joint at a limit
             return dq, smin, damped
-        dq = self._clamped(J, e, dq0, lo, hi, W)
+        dq = self._clamped(J, e, dq0, lo, hi, W, first=dq)
         # Task first: where the limits leave no room for both, the secondary step is halved until
         # the task holds again (or dropped), rather than the path left behind.
         scale = 1.0
@@ -267,24 +289,30 @@ class Tracker:
         return dq, smin, damped
 
     def _clamped(self, J: np.ndarray, e: np.ndarray, dq0: np.ndarray | None,
-                 lo: np.ndarray, hi: np.ndarray, W: np.ndarray | None = None) -> np.ndarray:
+                 lo: np.ndarray, hi: np.ndarray, W: np.ndarray | None = None,
+                 first: np.ndarray | None = None) -> np.ndarray:
         """The clamping loop: hold the worst violator at its bound, re-solve with the others.
 
         With a metric, the free joints minimise ``(dq_f - d_f)' W_ff (dq_f - d_f)`` with
         ``d_f = d0_f - W_ff^-1 W_fc (dq_c - d0_c)``: the whole quadratic, clamped joints fixed.
+        ``first``: the unclamped step of these arguments, already solved (the loop's first pass, every joint
+        free, gives it to the bit: its clamped terms are zeros), so it is not solved again.
         """
         n = J.shape[1]
         free = np.ones(n, bool)
         dq = np.zeros(n)
         d0 = np.zeros(n) if dq0 is None else dq0
-        for _ in range(n + 1):
-            Jf = J[:, free]
-            target = None if dq0 is None and W is None else d0[free]
-            Wf = None
-            if W is not None:
-                Wf = W[np.ix_(free, free)]
-                target = target - np.linalg.solve(Wf, W[np.ix_(free, ~free)] @ (dq[~free] - d0[~free]))
-            dq[free] = self._weighted(Jf, e - J[:, ~free] @ dq[~free], target, Wf)[0]
+        for it in range(n + 1):
+            if it == 0 and first is not None:
+                dq = first.copy()
+            else:
+                Jf = J[:, free]
+                target = None if dq0 is None and W is None else d0[free]
+                Wf = None
+                if W is not None:
+                    Wf = W[np.ix_(free, free)]
+                    target = target - solve_vector(Wf, W[np.ix_(free, ~free)] @ (dq[~free] - d0[~free]))
+                dq[free] = self._weighted(Jf, e - J[:, ~free] @ dq[~free], target, Wf)[0]
             over = np.where(free, np.maximum(dq - hi, lo - dq), 0.0)
             j = int(np.argmax(over))
             if over[j] <= 0.0:
