@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pmke.linalg import full_svd, solve_vector, try_cholesky
 from pmke.planners.predictive.splinecost import spline_terms
 from pmke.planners.predictive.window import MIDPOINT, WindowProblem
 
@@ -90,7 +91,7 @@ def _assemble(problem: WindowProblem, pt: _Point):
     C = np.zeros((h * n, h * n))
     Zf = np.zeros((h * n, h * r))
     R = np.empty(h * n)
-    svds = [np.linalg.svd(A) for A in pt.A]
+    svds = [full_svd(A) for A in pt.A]
     for k, (A, (U, s, Vt)) in enumerate(zip(pt.A, svds, strict=True)):
         m = len(s)
         rows = slice(k * n, (k + 1) * n)
@@ -124,11 +125,10 @@ def _reduced_solve(Zf: np.ndarray, Hk: np.ndarray, g: np.ndarray, R: np.ndarray,
     rhs = -Zf.T @ (g + Hk @ R)
     scale = float(np.mean(np.abs(np.diag(Hz)))) or 1.0
     for d in dampings:
-        try:
-            L = np.linalg.cholesky(Hz + d * scale * np.eye(len(Hz)))
-        except np.linalg.LinAlgError:
+        L = try_cholesky(Hz + d * scale * np.eye(len(Hz)))
+        if L is None:  # not positive definite: damp more
             continue
-        z = np.linalg.solve(L.T, np.linalg.solve(L, rhs))
+        z = solve_vector(L.T, solve_vector(L, rhs))
         if np.linalg.norm(z) <= _MAX_STEP or d == dampings[-1]:
             return z
     return None
