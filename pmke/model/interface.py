@@ -23,11 +23,14 @@ Algorithms over any model are functions here, as in Pinocchio (:func:`project`).
 
 from __future__ import annotations
 
+import functools
 import math
 from typing import Protocol, runtime_checkable
 
 import numpy as np
 import pinocchio as pin
+
+from pmke.linalg import solve_vector
 
 
 @runtime_checkable
@@ -84,13 +87,13 @@ def project_with_jacobian(model: ArmModel, q: np.ndarray, x: np.ndarray, iters: 
     q = np.array(q, float)
     # the methods, not np.max or np.linalg.norm (the same arithmetic on these fresh, contiguous vectors): their
     # wrappers cost more than the numbers
-    reg = damping * np.eye(model.m)
+    reg = damping * _identity(model.m)
     for _ in range(iters):
         placement, J = model.kinematics(q)
         e = model.task_error(placement, x)
         if np.abs(e).max() < tol:
             return q, True, J
-        step = J.T @ np.linalg.solve(J @ J.T + reg, e)
+        step = J.T @ solve_vector(J @ J.T + reg, e)
         norm = math.sqrt(step.dot(step))
         q = model.integrate(q, step * (max_step / norm) if norm > max_step else step)
         if within_limits:
@@ -131,6 +134,14 @@ def project_rows(model: ArmModel, Q: np.ndarray, X: np.ndarray, iters: int = 15,
         Q[active] = model.integrate(Q[active], step * np.minimum(1.0, max_step / np.maximum(norm, 1e-300)))
     err = np.array([np.max(np.abs(model.task_error(model.kinematics(q)[0], x))) for q, x in zip(Q, X, strict=True)])
     return Q, np.all(np.isfinite(Q), axis=1) & (err < 1e-9)
+
+
+@functools.cache
+def _identity(m: int) -> np.ndarray:
+    """The m x m identity, read-only, made once (``np.eye`` costs more than the projection's 2x2 solve)."""
+    eye = np.eye(m)
+    eye.setflags(write=False)
+    return eye
 
 
 def redundancy(model: ArmModel) -> int:
