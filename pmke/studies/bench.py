@@ -3,8 +3,9 @@
 Everything is measured side by side in one process, interleaved, and reported as
 medians of ``repeat`` runs, so the ratios hold whatever the machine's speed.
 Targets from the issues: a mean window time of the paper's PMKE at most 10 LSV IK
-steps, a PMKE run at most 1.3 LSV runs, a GLOBAL run at most 20 LSV runs, an LSV IK step
-at most twice the *floor*: a bare loop, in this process, of what any IK step must do
+steps, a paper-PMKE run at most 1.3 LSV runs, an improved-PMKE run at most 2, a GLOBAL run
+at most 20 LSV runs (30 on sim 4, whose sweep is the longest), an LSV IK step at most twice
+the *floor*: a bare loop, in this process, of what any IK step must do
 with Pinocchio from Python (the frame's Jacobian with the forward kinematics, its
 placement, the task error, a pseudoinverse step and Pinocchio's integrate). The
 paper reports about 2.1 ms per window and 0.9 s per run (Matlab with a C optimiser).
@@ -21,6 +22,8 @@ import pinocchio as pin
 
 from pmke.config.runfile import Config, load_config
 from pmke.planners import make_planner
+
+GLOBAL_GOALS = {"sim4": 30}  # LSV runs a GLOBAL run may take, where not 20 (issue 26's targets)
 
 
 def _timed(fn):
@@ -111,8 +114,9 @@ def format_bench(b: dict) -> str:
                      f"({b['updates'][n]} windows); run {b['run_s'][n]:.3f} s = {r[n]:.2f} LSV runs")
     lines.append(f"  paper PMKE window {goal(w['pmke_paper'] <= 10, 'at most 10 LSV IK steps')}; "
                  f"paper PMKE run {goal(r['pmke_paper'] <= 1.3, 'at most 1.3 LSV runs')}; "
-                 f"improved PMKE run {goal(r['pmke'] <= 1.3, 'at most 1.3 LSV runs')}")
+                 f"improved PMKE run {goal(r['pmke'] <= 2, 'at most 2 LSV runs')}")
     if "global_s" in b:
+        most = GLOBAL_GOALS.get(b["config"], 20)
         lines.append(f"  GLOBAL run {b['global_s']:.2f} s = {b['global_over_lsv']:.1f} LSV runs "
-                     f"{goal(b['global_over_lsv'] <= 20, 'at most 20')}")
+                     f"{goal(b['global_over_lsv'] <= most, f'at most {most}')}")
     return "\n".join(lines)
