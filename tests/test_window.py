@@ -94,3 +94,34 @@ def test_clearance_gradient_at_the_samples_and_mid_spans_matches_finite_differen
     fd = np.array([(problem.objective(z + eps * e)[0] - problem.objective(z - eps * e)[0]) / (2 * eps)
                    for e in np.eye(len(z))])
     np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-7)
+
+
+@pytest.mark.parametrize("at_limit", [False, True])
+def test_a_warm_start_at_a_position_limit_goes_to_the_bounded_solve_alone(monkeypatch, at_limit):
+    """A window whose warm start holds a Panda joint at its limit is solved with the limits as bounds, the solve the
+    answer without them would end in: one solve, from the same start; elsewhere the structured SQP goes first."""
+    import pmke.planners.predictive.planner as pp
+
+    problem, z = _problem("panda", "xyz", 4)
+    lo, hi = problem.bounds()
+    z = np.clip(z, lo + 0.05, hi - 0.05)
+    if at_limit:
+        z[3] = hi[3]  # the fourth joint of the first sample, on its upper limit
+    calls = []
+    solve_window, minimize = pp.solve_window, pp.minimize
+    monkeypatch.setattr(pp, "solve_window", lambda *a, **k: calls.append("newton") or solve_window(*a, **k))
+    monkeypatch.setattr(pp, "minimize", lambda *a, **k: calls.append("bounded" if k.get("bounds") else "slsqp")
+                        or minimize(*a, **k))
+    cfg = pmke.load_config(ARMS / "panda_line.yaml")
+    predictor = pp.Predictor(cfg.settings("pmke"), problem.robot, cfg.path)
+    res = predictor._solve(problem, z)
+    if not at_limit:
+        assert calls[0] == "newton"
+        return
+    assert calls == ["bounded"] and np.all(res.x >= lo) and np.all(res.x <= hi)
+    speed = problem.speed_constraints()
+    eq = {"type": "eq", "fun": problem.constraints, "jac": problem.constraints_jacobian}
+    rows = {"type": "ineq", "fun": lambda x: speed[0] @ x + speed[1], "jac": lambda x: speed[0]}
+    alone = minimize(problem.objective, np.clip(z, lo, hi), jac=True, method="SLSQP", bounds=pp.Bounds(lo, hi),
+                     constraints=[eq, rows], options=predictor._options())
+    assert np.array_equal(res.x, alone.x)  # the solve the old path ended in, from the same start

@@ -45,6 +45,7 @@ from pmke.planners.settings import PaperPMKESettings, PMKESettings
 from pmke.planners.tracker import Tracker
 
 SHORTEST_SPAN = 0.25  # receding_end: a window's last span, and the last window, are at least this times dT
+AT_LIMIT = 1e-6  # rad or m: a warm start this near a position limit (or past it) holds the joint there
 
 
 class PMKE(Planner):
@@ -78,6 +79,12 @@ class PaperPMKE(PMKE):
 
     name = "pmke_paper"
     Settings = PaperPMKESettings
+
+
+def _inside(z: np.ndarray, lo: np.ndarray, hi: np.ndarray, speed: tuple[np.ndarray, np.ndarray] | None) -> bool:
+    """Whether the window's unknowns ``z`` keep the position limits and the speed rows ``G z + b >= 0`` (if any)."""
+    inside = bool(np.all(z >= lo) and np.all(z <= hi))
+    return inside and (speed is None or bool(np.all(speed[0] @ z + speed[1] >= 0)))
 
 
 class Predictor:
@@ -155,24 +162,34 @@ class Predictor:
     def _solve(self, problem: WindowProblem, z0: np.ndarray):
         """Eq. (4). The limits are rarely active, so solve without them first (by the structured
         SQP or SLSQP) and, only when that answer breaks one, again by SLSQP with the bounds
-        and speed inequalities."""
+        and speed inequalities. Where the warm start holds a joint at a position limit (the previous
+        window's answer put it there: torque windows hold the arm where gravity loads it least), the
+        answer without them would break it again, so the bounded solve, the same from the same start,
+        is the only one (on the Panda's torque line it was every window after the first, and the two
+        solves before it took four fifths of the window's time)."""
+        lo, hi = problem.bounds()
+        speed = problem.speed_constraints()
+        if np.min(np.minimum(z0 - lo, hi - z0)) > AT_LIMIT:
+            res = self._solve_free(problem, z0)
+            if res.success and _inside(res.x, lo, hi, speed):
+                return res
         eq = {"type": "eq", "fun": problem.constraints, "jac": problem.constraints_jacobian}
-        options = {"maxiter": self.cfg.max_iterations, "ftol": 1e-10}
+        cons = [eq] + ([{"type": "ineq", "fun": lambda z: speed[0] @ z + speed[1], "jac": lambda z: speed[0]}]
+                       if speed else [])
+        return minimize(problem.objective, np.clip(z0, lo, hi), jac=True, method="SLSQP", bounds=Bounds(lo, hi),
+                        constraints=cons, options=self._options())
+
+    def _solve_free(self, problem: WindowProblem, z0: np.ndarray):
+        """Eq. (4) without the limits: the structured SQP, and SLSQP from the same start where it fails."""
         res = solve_window(problem, z0, max_iter=min(self.cfg.max_iterations, 40)) \
             if self.cfg.solver == "newton" else None
         if res is None or not res.success:  # slsqp, or a hard window: SLSQP from the same start before it fails
-            res = minimize(problem.objective, z0, jac=True, method="SLSQP", constraints=[eq], options=options)
-        lo, hi = problem.bounds()
-        speed = problem.speed_constraints()
-        inside = np.all(res.x >= lo) and np.all(res.x <= hi)
-        if speed is not None:
-            G, b = speed
-            inside = inside and np.all(G @ res.x + b >= 0)
-        if res.success and inside:
-            return res
-        cons = [eq] + ([{"type": "ineq", "fun": lambda z: G @ z + b, "jac": lambda z: G}] if speed else [])
-        return minimize(problem.objective, np.clip(z0, lo, hi), jac=True, method="SLSQP", bounds=Bounds(lo, hi),
-                        constraints=cons, options=options)
+            eq = {"type": "eq", "fun": problem.constraints, "jac": problem.constraints_jacobian}
+            res = minimize(problem.objective, z0, jac=True, method="SLSQP", constraints=[eq], options=self._options())
+        return res
+
+    def _options(self) -> dict:
+        return {"maxiter": self.cfg.max_iterations, "ftol": 1e-10}
 
     def _warm_start(self, robot: ArmModel, q: np.ndarray, times: np.ndarray, targets: np.ndarray) -> np.ndarray:
         """Previous prediction at the new sample times; past its end (and at the first window),
