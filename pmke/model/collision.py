@@ -130,8 +130,11 @@ class CollisionModel:
         self.pmodel, self.geom, self.settings, self.obstacles = pmodel, geom, settings, obstacles
         self.data = pmodel.createData()
         self.gdata = pin.GeometryData(geom)
+        # the results' proxies, taken once: they read the live results, five times faster than the container
+        self._results = list(self.gdata.distanceResults)
         objects = geom.geometryObjects
         self.body = [body_name(pmodel, g) for g in objects]
+        self._parent_joint = [int(g.parentJoint) for g in objects]
         self.pairs = np.array([[p.first, p.second] for p in geom.collisionPairs], int).reshape(-1, 2)
         self._first, self._second = self.pairs[:, 0].copy(), self.pairs[:, 1].copy()  # step_bound's, contiguous
         self.names = [(self.body[a], self.body[b]) for a, b in self.pairs]
@@ -172,7 +175,7 @@ class CollisionModel:
         if not len(self.pairs):
             return np.zeros(0)
         pin.computeDistances(self.pmodel, self.data, self.geom, self.gdata, qpin)
-        return np.array([r.min_distance for r in self.gdata.distanceResults])
+        return np.array([r.min_distance for r in self._results])
 
     def nearest(self, qpin: np.ndarray) -> Nearest | None:
         """The closest pair at ``qpin`` (None when there is no pair)."""
@@ -189,17 +192,19 @@ class CollisionModel:
         """
         pin.computeJointJacobians(self.pmodel, self.data, qpin)
         out = np.zeros((len(rows), self.pmodel.nv))
-        objects = self.geom.geometryObjects
+        joints: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # a joint's Jacobian and origin, once a call
         for r, k in enumerate(rows):
-            res = self.gdata.distanceResults[int(k)]
+            res = self._results[int(k)]
             n = np.asarray(res.normal, float)
             a, b = (int(v) for v in self.pairs[k])
             for g, p, sign in ((a, res.getNearestPoint1(), -1.0), (b, res.getNearestPoint2(), 1.0)):
-                j = objects[g].parentJoint
+                j = self._parent_joint[g]
                 if j == 0:
                     continue
-                J = pin.getJointJacobian(self.pmodel, self.data, j, _LWA)
-                lever = np.asarray(p, float) - self.data.oMi[j].translation
+                if j not in joints:
+                    joints[j] = (pin.getJointJacobian(self.pmodel, self.data, j, _LWA), self.data.oMi[j].translation)
+                J, origin = joints[j]
+                lever = np.asarray(p, float) - origin
                 out[r] += sign * n @ (J[:3] - pin.skew(lever) @ J[3:])
         return out
 
