@@ -200,3 +200,19 @@ def test_self_collision_on_leaves_the_paper_runs_as_they_were(name):
         np.testing.assert_array_equal(a.motion.q, b.motion.q)
         assert a.metrics["min_distance"] > 0.1 and a.status == b.status
 
+
+
+def test_a_copy_of_the_collision_model_reads_its_own_results_not_the_originals():
+    """A thread's worker takes a deep copy of the arm: its distances and gradients are its own, the original's
+    results untouched by the copy's queries."""
+    cfg = pmke.load_config(ROOT / "configs" / "arms" / "panda_line.yaml")
+    cm = cfg.robot.collision
+    q1 = cfg.robot.to_pin(np.asarray(cfg.q_init, float))
+    q2 = q1 + 0.4
+    d1 = cm.distances(q1)
+    twin = copy.deepcopy(cm)
+    d2 = twin.distances(q2)
+    assert np.array_equal(np.array([r.min_distance for r in cm.gdata.distanceResults]), d1)  # the original's
+    assert np.array_equal(d2, cm.distances(q2)) and not np.array_equal(d1, d2)
+    rows = np.flatnonzero(d2 < np.inf)[:5]
+    assert np.array_equal(twin.gradients(q2, rows), cm.gradients(q2, rows))

@@ -146,6 +146,15 @@ class CollisionModel:
         self.worst_reach = (None if self._unbounded or not len(self.pairs)
                             else pair_reach.max(axis=0) * (1 + 1e-12))
 
+    def __getstate__(self) -> dict:
+        state = self.__dict__.copy()
+        del state["_results"]  # proxies into this object's results, which a copy (a thread's arm) does not share
+        return state
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._results = list(self.gdata.distanceResults)
+
     def _guesses(self, bounded: list[bool]) -> None:
         """Tight GJK tolerances (the gradients use the witness points), and GJK started from the two bodies'
         bounding-box centres, not from the request's last answer (Pinocchio's default): a distance is then a
