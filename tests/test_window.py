@@ -96,17 +96,20 @@ def test_clearance_gradient_at_the_samples_and_mid_spans_matches_finite_differen
     np.testing.assert_allclose(grad, fd, rtol=1e-5, atol=1e-7)
 
 
-@pytest.mark.parametrize("at_limit", [False, True])
-def test_a_warm_start_at_a_position_limit_goes_to_the_bounded_solve_alone(monkeypatch, at_limit):
-    """A window whose warm start holds a Panda joint at its limit is solved with the limits as bounds, the solve the
-    answer without them would end in: one solve, from the same start; elsewhere the structured SQP goes first."""
+@pytest.mark.parametrize("where", ["inside", "on", "past"])
+def test_a_warm_start_on_a_position_limit_goes_to_the_bounded_solve_alone(monkeypatch, where):
+    """A window whose warm start holds a Panda joint on its limit is solved with the limits as bounds, the solve the
+    answer without them would end in: one solve, from the same start. Elsewhere, and where the start is well past a
+    limit (a spline's overshoot, no sign of a held joint: random Panda path 86 failed its windows so), the
+    structured SQP goes first."""
     import pmke.planners.predictive.planner as pp
 
     problem, z = _problem("panda", "xyz", 4)
     lo, hi = problem.bounds()
     z = np.clip(z, lo + 0.05, hi - 0.05)
-    if at_limit:
-        z[3] = hi[3]  # the fourth joint of the first sample, on its upper limit
+    at_limit = where == "on"
+    if where != "inside":  # the fourth joint of the first sample, on its upper limit or 0.3 rad past it
+        z[3] = hi[3] + (0.3 if where == "past" else 0.0)
     calls = []
     solve_window, minimize = pp.solve_window, pp.minimize
     monkeypatch.setattr(pp, "solve_window", lambda *a, **k: calls.append("newton") or solve_window(*a, **k))

@@ -45,7 +45,9 @@ from pmke.planners.settings import PaperPMKESettings, PMKESettings
 from pmke.planners.tracker import Tracker
 
 SHORTEST_SPAN = 0.25  # receding_end: a window's last span, and the last window, are at least this times dT
-AT_LIMIT = 1e-6  # rad or m: a warm start this near a position limit (or past it) holds the joint there
+# rad or m: a warm start this near a position limit, on either side, holds the joint there (a bounded answer's
+# joint sits on its bound to the last bits; a spline that overshoots a limit by more is no such sign)
+AT_LIMIT = 1e-6
 
 
 class PMKE(Planner):
@@ -162,14 +164,14 @@ class Predictor:
     def _solve(self, problem: WindowProblem, z0: np.ndarray):
         """Eq. (4). The limits are rarely active, so solve without them first (by the structured
         SQP or SLSQP) and, only when that answer breaks one, again by SLSQP with the bounds
-        and speed inequalities. Where the warm start holds a joint at a position limit (the previous
+        and speed inequalities. Where the warm start holds a joint on a position limit (the previous
         window's answer put it there: torque windows hold the arm where gravity loads it least), the
         answer without them would break it again, so the bounded solve, the same from the same start,
         is the only one (on the Panda's torque line it was every window after the first, and the two
         solves before it took four fifths of the window's time)."""
         lo, hi = problem.bounds()
         speed = problem.speed_constraints()
-        if np.min(np.minimum(z0 - lo, hi - z0)) > AT_LIMIT:
+        if not np.any(np.abs(np.minimum(z0 - lo, hi - z0)) <= AT_LIMIT):
             res = self._solve_free(problem, z0)
             if res.success and _inside(res.x, lo, hi, speed):
                 return res
