@@ -126,5 +126,5 @@ def test_a_warm_start_on_a_position_limit_goes_to_the_bounded_solve_alone(monkey
     eq = {"type": "eq", "fun": problem.constraints, "jac": problem.constraints_jacobian}
     rows = {"type": "ineq", "fun": lambda x: speed[0] @ x + speed[1], "jac": lambda x: speed[0]}
     alone = minimize(problem.objective, np.clip(z, lo, hi), jac=True, method="SLSQP", bounds=pp.Bounds(lo, hi),
-                     constraints=[eq, rows], options=predictor._options())
+                     constraints=[eq, rows], options={"maxiter": predictor.cfg.max_iterations, "ftol": 1e-10})
     assert np.array_equal(res.x, alone.x)  # the solve the old path ended in, from the same start

@@ -169,29 +169,21 @@ class Predictor:
         answer without them would break it again, so the bounded solve, the same from the same start,
         is the only one (on the Panda's torque line it was every window after the first, and the two
         solves before it took four fifths of the window's time)."""
+        eq = {"type": "eq", "fun": problem.constraints, "jac": problem.constraints_jacobian}
+        options = {"maxiter": self.cfg.max_iterations, "ftol": 1e-10}
         lo, hi = problem.bounds()
         speed = problem.speed_constraints()
         if not np.any(np.abs(np.minimum(z0 - lo, hi - z0)) <= AT_LIMIT):
-            res = self._solve_free(problem, z0)
+            res = solve_window(problem, z0, max_iter=min(self.cfg.max_iterations, 40)) \
+                if self.cfg.solver == "newton" else None
+            if res is None or not res.success:  # slsqp, or a hard window: SLSQP from the same start before it fails
+                res = minimize(problem.objective, z0, jac=True, method="SLSQP", constraints=[eq], options=options)
             if res.success and _inside(res.x, lo, hi, speed):
                 return res
-        eq = {"type": "eq", "fun": problem.constraints, "jac": problem.constraints_jacobian}
         cons = [eq] + ([{"type": "ineq", "fun": lambda z: speed[0] @ z + speed[1], "jac": lambda z: speed[0]}]
                        if speed else [])
         return minimize(problem.objective, np.clip(z0, lo, hi), jac=True, method="SLSQP", bounds=Bounds(lo, hi),
-                        constraints=cons, options=self._options())
-
-    def _solve_free(self, problem: WindowProblem, z0: np.ndarray):
-        """Eq. (4) without the limits: the structured SQP, and SLSQP from the same start where it fails."""
-        res = solve_window(problem, z0, max_iter=min(self.cfg.max_iterations, 40)) \
-            if self.cfg.solver == "newton" else None
-        if res is None or not res.success:  # slsqp, or a hard window: SLSQP from the same start before it fails
-            eq = {"type": "eq", "fun": problem.constraints, "jac": problem.constraints_jacobian}
-            res = minimize(problem.objective, z0, jac=True, method="SLSQP", constraints=[eq], options=self._options())
-        return res
-
-    def _options(self) -> dict:
-        return {"maxiter": self.cfg.max_iterations, "ftol": 1e-10}
+                        constraints=cons, options=options)
 
     def _warm_start(self, robot: ArmModel, q: np.ndarray, times: np.ndarray, targets: np.ndarray) -> np.ndarray:
         """Previous prediction at the new sample times; past its end (and at the first window),
