@@ -16,8 +16,6 @@ inf fails, which no checked motion reaches).
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 
 try:  # numpy's own gufuncs (numpy >= 1.8 keeps them in numpy.linalg._umath_linalg)
@@ -28,41 +26,46 @@ try:  # numpy's own gufuncs (numpy >= 1.8 keeps them in numpy.linalg._umath_lina
 except (ImportError, AttributeError):  # pragma: no cover - a numpy without the private module
     _SVD_FULL = _SVD_THIN = _SVD_VALUES = _CHOLESKY = _SOLVE1 = None
 
-# numpy's public forms of the thin SVD and the singular values, the fallbacks
-_NUMPY_THIN = functools.partial(np.linalg.svd, full_matrices=False)
-_NUMPY_VALUES = functools.partial(np.linalg.svd, compute_uv=False)
-
-
-def _call(gufunc, signature: str, public, *args):  # noqa: ANN001 - a numpy gufunc and its numpy.linalg twin
-    """``gufunc(*args)`` with numpy's signature; numpy's ``public(*args)`` where the module is missing or the
-    call failed (its last output NaN-filled), so the answer or the error is numpy's own."""
-    if gufunc is None:  # pragma: no cover
-        return public(*args)
-    out = gufunc(*args, signature=signature)
-    last = out[1] if isinstance(out, tuple) else out  # an SVD's singular values, else the one output
-    failed = last.size and last.item(-1) != last.item(-1)  # NaN: LAPACK failed (or the input held NaN)
-    return public(*args) if failed else out
-
 
 def full_svd(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``numpy.linalg.svd(a)`` for a float64 matrix: (U, s, Vt) with U and Vt square, s descending."""
-    return tuple(_call(_SVD_FULL, "d->ddd", np.linalg.svd, a))
+    if _SVD_FULL is None:  # pragma: no cover
+        return tuple(np.linalg.svd(a))
+    u, s, vt = _SVD_FULL(a, signature="d->ddd")
+    if s.size and s[-1] != s[-1]:
+        return tuple(np.linalg.svd(a))
+    return u, s, vt
 
 
 def thin_svd(a: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """``numpy.linalg.svd(a, full_matrices=False)`` for a float64 matrix: (U, s, Vt), s descending."""
-    return tuple(_call(_SVD_THIN, "d->ddd", _NUMPY_THIN, a))
+    if _SVD_THIN is None:  # pragma: no cover
+        return tuple(np.linalg.svd(a, full_matrices=False))
+    u, s, vt = _SVD_THIN(a, signature="d->ddd")
+    if s.size and s[-1] != s[-1]:  # NaN: LAPACK failed (or the input held NaN): numpy's verdict
+        return tuple(np.linalg.svd(a, full_matrices=False))
+    return u, s, vt
 
 
 def singular_values(a: np.ndarray) -> np.ndarray:
     """``numpy.linalg.svd(a, compute_uv=False)`` for a float64 matrix: its singular values, descending."""
-    return _call(_SVD_VALUES, "d->d", _NUMPY_VALUES, a)
+    if _SVD_VALUES is None:  # pragma: no cover
+        return np.linalg.svd(a, compute_uv=False)
+    s = _SVD_VALUES(a, signature="d->d")
+    if s.size and s[-1] != s[-1]:
+        return np.linalg.svd(a, compute_uv=False)
+    return s
 
 
 def cholesky_lower(a: np.ndarray) -> np.ndarray:
     """``numpy.linalg.cholesky(a)`` for a symmetric positive definite float64 matrix: its lower factor
     (``LinAlgError`` as numpy raises it where ``a`` is not positive definite)."""
-    return _call(_CHOLESKY, "d->d", np.linalg.cholesky, a)
+    if _CHOLESKY is None:  # pragma: no cover
+        return np.linalg.cholesky(a)
+    L = _CHOLESKY(a, signature="d->d")
+    if L.size and L[-1, -1] != L[-1, -1]:
+        return np.linalg.cholesky(a)
+    return L
 
 
 def try_cholesky(a: np.ndarray) -> np.ndarray | None:
@@ -80,4 +83,9 @@ def try_cholesky(a: np.ndarray) -> np.ndarray | None:
 
 def solve_vector(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """``numpy.linalg.solve(a, b)`` for a square float64 ``a`` and a vector ``b`` (LU with partial pivoting)."""
-    return _call(_SOLVE1, "dd->d", np.linalg.solve, a, b)
+    if _SOLVE1 is None:  # pragma: no cover
+        return np.linalg.solve(a, b)
+    x = _SOLVE1(a, b, signature="dd->d")
+    if x.size and x[-1] != x[-1]:
+        return np.linalg.solve(a, b)
+    return x
