@@ -257,10 +257,19 @@ class Electrical(TorqueCost):
     unit = "J"
     rate_unit = "W"
 
-    def __init__(self, motors: Motors | None = None) -> None:
+    def __init__(self, motors: Motors | None = None, smoothing: float = POWER_SMOOTHING) -> None:
         """``motors``: the parameters held by this cost; None (the registered ``electrical``): the model's
-        (config ``motors:``), else the assumed ones."""
-        self.motors = motors
+        (config ``motors:``), else the assumed ones. ``smoothing``: d, W (see the class docstring)."""
+        self.motors, self.smoothing = motors, float(smoothing)
+
+    def smoothed(self, model: ArmModel) -> bool:
+        """Whether the optimisers see a smoothed rate on ``model``: without regeneration (max(x, 0))."""
+        return not self._m(model).regeneration
+
+    def sharpened(self, factor: float) -> Electrical:
+        """This cost with its power smoothing ``factor`` times narrower: a closer model of the exact rate,
+        harder for a Newton method from far away (GLOBAL polishes with it from its first answer)."""
+        return Electrical(self.motors, self.smoothing / factor)
 
     def _m(self, model: ArmModel) -> Motors:
         if self.motors is None:
@@ -273,7 +282,7 @@ class Electrical(TorqueCost):
 
     def torque_rate(self, model: ArmModel, tau: np.ndarray, v: np.ndarray, exact: bool = True) -> np.ndarray:
         if not exact:
-            return self._smooth(self._m(model), tau, v)[0]
+            return self._smooth(self._m(model), tau, v, self.smoothing)[0]
         return np.sum(self.joint_power(model, tau, v), axis=1)
 
     def joint_power(self, model: ArmModel, tau: np.ndarray, v: np.ndarray) -> np.ndarray:
@@ -284,12 +293,12 @@ class Electrical(TorqueCost):
         return m.copper * u**2 + (x if m.regeneration else np.maximum(x, 0.0))
 
     def torque_derivatives(self, model: ArmModel, tau: np.ndarray, v: np.ndarray) -> TorqueRateDerivatives:
-        value, (lt, lv, ltt, ltv, lvv) = self._smooth(self._m(model), tau, v, derivatives=True)
+        value, (lt, lv, ltt, ltv, lvv) = self._smooth(self._m(model), tau, v, self.smoothing, derivatives=True)
         diag = lambda d: d[:, :, None] * np.eye(d.shape[1])  # noqa: E731
         return TorqueRateDerivatives(value, lt, lv, diag(ltt), diag(ltv), diag(lvv))
 
     @staticmethod
-    def _smooth(m: Motors, tau: np.ndarray, v: np.ndarray, derivatives: bool = False):  # noqa: ANN205
+    def _smooth(m: Motors, tau: np.ndarray, v: np.ndarray, d: float, derivatives: bool = False):  # noqa: ANN205
         r, th = m.copper, np.tanh(v / FRICTION_SPEED)
         f = m.viscous * v + m.coulomb * th
         f1 = m.viscous + m.coulomb * (1 - th**2) / FRICTION_SPEED
@@ -299,8 +308,8 @@ class Electrical(TorqueCost):
         if m.regeneration:
             s, s1, s2 = x, np.ones_like(x), np.zeros_like(x)
         else:
-            sq = np.sqrt(x**2 + POWER_SMOOTHING**2)
-            s, s1, s2 = 0.5 * (x + sq), 0.5 * (1 + x / sq), 0.5 * POWER_SMOOTHING**2 / sq**3
+            sq = np.sqrt(x**2 + d**2)
+            s, s1, s2 = 0.5 * (x + sq), 0.5 * (1 + x / sq), 0.5 * d**2 / sq**3
         value = np.sum(r * u**2 + s, axis=1)
         if not derivatives:
             return value, None

@@ -31,7 +31,7 @@ from collections.abc import Callable
 import numpy as np
 from scipy.interpolate import CubicSpline, PchipInterpolator
 
-from pmke.costs import get_cost
+from pmke.costs import Cost, get_cost
 from pmke.exceptions import PlannerError
 from pmke.model.interface import ArmModel, redundancy
 from pmke.paths.curves import TimedPath
@@ -42,12 +42,13 @@ from pmke.planners.predictive.planner import PMKE
 from pmke.planners.settings import GlobalSettings, PMKESettings, WPinvSettings
 from pmke.planners.wholepath.floatpath import FloatingPathProblem
 from pmke.planners.wholepath.selfmotion import dp_sweep, knot_energy
-from pmke.planners.wholepath.trajopt import PathProblem
+from pmke.planners.wholepath.trajopt import PathProblem, PolishResult
 from pmke.planners.wpinv import WeightedPinv
 
 _SAME_ENERGY = 0.02  # relative: coarse optima this close in cost may still be different finalists
 # s, samples, share: the second PMKE start of a cost of the torques, its steering braked so that it stays on the path
 FINE_WINDOW = {"prediction_step": 0.5, "horizon": 6, "steering_brake": 0.25}
+SHARPENINGS = 2  # full-grid polishes with a smoothed cost's smoothing narrowed tenfold each (see _sharpened)
 
 
 def _different(Q: np.ndarray, Qb: np.ndarray) -> bool:
@@ -98,13 +99,15 @@ class _Run:
         self.notes: list[str] = []
         self.best: list[tuple[tuple[bool, float], str, np.ndarray]] = []  # (rank key, start, coarse Q)
 
-    def problem(self, x_ref: np.ndarray, dts: np.ndarray) -> PathProblem:
-        """The whole-path problem on a grid; on a free base its state holds the base pose."""
+    def problem(self, x_ref: np.ndarray, dts: np.ndarray, cost: Cost | None = None) -> PathProblem:
+        """The whole-path problem on a grid (of ``cost``, default GLOBAL's); on a free base its state holds
+        the base pose."""
+        cost = self.cost if cost is None else cost
         free = self.robot.free_base
         if free is not None:  # the problem carries the base poses, from where the plan starts
             start = free.at_start(self.q_init)
-            return FloatingPathProblem(start, x_ref, dts, self.cost, start.b_anchor)
-        return PathProblem(self.robot, x_ref, dts, self.cost)
+            return FloatingPathProblem(start, x_ref, dts, cost, start.b_anchor)
+        return PathProblem(self.robot, x_ref, dts, cost)
 
     def say(self, msg: str, force: bool = False) -> None:
         now = clock.now()
@@ -214,7 +217,7 @@ class _Run:
         res = P.polish(Q, self.cfg.polish_iterations, until, lambda s: self.say(f"start {name}: {s}"), tol=1e-8,
                        abandon=self._not_worth_finishing)
         polished[name] = res.energy
-        self.say(f"start {name}: {initial[name]:.4e} -> {res.energy:.4e} J s ({res.message})", force=True)
+        self.say(f"start {name}: {initial[name]:.4e} -> {res.energy:.4e} {self.cost.unit} ({res.message})", force=True)
         if "joins start" not in res.message:  # a duplicate of a known optimum is no new candidate
             self.best.append(((P.violation(res.Q) > 1e-9, res.energy), name, res.Q))
         self.best.sort(key=lambda b: b[0])
@@ -271,12 +274,14 @@ class _Run:
             if not ok:
                 continue
             res = fine.polish(Q0, cfg.polish_iterations, self.deadline, lambda s: self.say(f"full grid: {s}"), tol=1e-8)
-            self.say(f"full grid, start {name}: {res.energy:.4e} J s ({res.message})", force=True)
+            self.say(f"full grid, start {name}: {res.energy:.4e} {self.cost.unit} ({res.message})", force=True)
             results.append(((fine.violation(res.Q) > 1e-9, res.energy), name, res))
         timed_out = any("time limit" in n for n in self.notes)
         trouble = []
         if results:
             (bad, _), name, res = min(results, key=lambda r: r[0])
+            if not bad:
+                res = self._sharpened(res, fine)
             Q, extra = res.Q, {"full_grid_iterations": res.iterations, "message": res.message}
             timed_out = timed_out or res.message == "time limit"
             start = self._best_valid_start(fine) if bad else None
@@ -305,6 +310,29 @@ class _Run:
         motion.trouble = trouble
         motion.diagnostics["optimisation_time_s"] = time.perf_counter() - self.started
         return motion
+
+    def _sharpened(self, res: PolishResult, fine: PathProblem) -> PolishResult:
+        """Where the optimiser sees a smoothed cost (electrical energy without regeneration: its max(x, 0)),
+        the full-grid optimum polished again with the smoothing ten and a hundred times narrower, each from the
+        last; the answer is whichever is lowest in the exact cost and inside every limit. The smoothing of
+        1e-4 W is a tenth of the paper arm's joint power, and its optimum sat 1.5 % above the exact one on
+        sim 2 (docs/costs.md)."""
+        cost = self.cost
+        if not getattr(cost, "smoothed", lambda model: False)(self.robot):
+            return res
+        best, exact = res, fine.exact_energy(res.Q)
+        for _ in range(SHARPENINGS):
+            cost = cost.sharpened(10.0)
+            problem = self.problem(self.x_ref, np.full(self.N, self.cfg.dt), cost)
+            out = problem.polish(best.Q, self.cfg.polish_iterations, self.deadline,
+                                 lambda s: self.say(f"full grid, sharper: {s}"), tol=1e-8)
+            e = fine.exact_energy(out.Q)
+            self.say(f"full grid, smoothing {cost.smoothing:.0e} W: {e:.4e} {cost.unit} exact ({out.message})",
+                     force=True)
+            if fine.violation(out.Q) > 1e-9 or not e < exact or out.message == "time limit":
+                break
+            best, exact = out, e
+        return best
 
     def _best_valid_start(self, fine: PathProblem) -> tuple[str, np.ndarray] | None:
         """The lowest-cost start on the full grid inside every limit and clear of every collision, or None."""

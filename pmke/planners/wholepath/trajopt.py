@@ -81,8 +81,12 @@ class PathProblem:
 
     # ---- values -----------------------------------------------------
     def energy(self, Q: np.ndarray) -> float:
-        """E(Q), in the cost's unit."""
+        """E(Q), in the cost's unit: the smoothed figure the polish minimises, where the cost has one."""
         return self.cost.path_integral(self.model, Q, self.dts, smooth=True)
+
+    def exact_energy(self, Q: np.ndarray) -> float:
+        """E(Q) as the results report it (the exact rate, where the polish sees a smoothed one)."""
+        return self.cost.path_integral(self.model, Q, self.dts)
 
     def _penalties(self) -> list:
         return [p for p in (self.limits, self.effort, self.clearance) if p is not None]
@@ -207,7 +211,7 @@ class PathProblem:
             Q, E, F1, mu = trial
             gain, F = F - F1, F1
             if report:
-                report(f"iteration {it}: energy {E:.6e} J s, limit penalty {F - E:.2e}")
+                report(f"iteration {it}: cost {E:.6e} {self.cost.unit}, limit penalty {F - E:.2e}")
             if gain < tol * F:
                 converged, message = True, "converged"
                 break
