@@ -75,6 +75,8 @@ CASES = {
     "horizon zero": (_pmke("horizon", 0), ["planner.pmke.horizon", "between 1 and"]),
     "horizon huge": (_pmke("horizon", 1000000), ["planner.pmke.horizon", "between 1 and 50"]),
     "horizon not integer": (_pmke("horizon", 1.5), ["planner.pmke.horizon", "whole number"]),
+    "limit margin half the range": (_pmke("limit_margin", 0.5), ["planner.pmke.limit_margin", "below 0.5"]),
+    "limit margin negative": (_pmke("limit_margin", -0.1), ["planner.pmke.limit_margin", "at least 0"]),
     "unknown planner": (_set("planner", "name", "pmk"), ["pmk", "pmke"]),
     "missing urdf file": (_set("robot", "urdf", "nowhere.urdf"), ["nowhere.urdf", "no such URDF"]),
 }

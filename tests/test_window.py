@@ -7,8 +7,9 @@ import pytest
 
 import pmke
 from pmke.planners.predictive.window import WindowProblem
+from pmke.planners.settings import PMKESettings
 
-from helpers import ARMS, URDF, on_a_free_base
+from helpers import ARMS, ROOT, URDF, on_a_free_base
 
 
 def _problem(source: str, task: str, seed: int, cost: str = "kinetic_energy") -> tuple[WindowProblem, np.ndarray]:
@@ -128,3 +129,40 @@ def test_a_warm_start_on_a_position_limit_goes_to_the_bounded_solve_alone(monkey
     alone = minimize(problem.objective, np.clip(z, lo, hi), jac=True, method="SLSQP", bounds=pp.Bounds(lo, hi),
                      constraints=[eq, rows], options={"maxiter": predictor.cfg.max_iterations, "ftol": 1e-10})
     assert np.array_equal(res.x, alone.x)  # the solve the old path ended in, from the same start
+
+
+def test_the_limit_margin_insets_every_sample_by_its_share_of_the_joint_range():
+    robot = pmke.load_robot("panda", task="xyz")
+    q0 = robot.lower + 0.5 * (robot.upper - robot.lower)
+    targets = np.tile(robot.forward(q0), (3, 1))
+    lo, hi = WindowProblem(robot, q0, targets, 1.0, cost="torque", limit_margin=0.05).bounds()
+    span = robot.upper - robot.lower  # the closed form: lower + 5 % of the range, upper - 5 %
+    np.testing.assert_allclose(lo, np.tile(robot.lower + 0.05 * span, 3), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(hi, np.tile(robot.upper - 0.05 * span, 3), rtol=0, atol=1e-15)
+    plain = WindowProblem(robot, q0, targets, 1.0, cost="torque").bounds()
+    np.testing.assert_array_equal(plain[0], np.tile(robot.lower, 3))  # the default of the problem: none
+
+
+@pytest.mark.parametrize("cost,margin", [("torque", 0.05), ("electrical", 0.05), ("kinetic_energy", 0.0),
+                                         ("joint_speed", 0.0)])
+def test_the_limit_margin_defaults_by_cost(cost, margin):
+    assert PMKESettings(cost=cost).limit_margin == margin
+    assert PMKESettings(cost=cost, limit_margin=0.1).limit_margin == 0.1
+
+
+def test_every_torque_window_keeps_its_samples_inside_the_limit_margin(monkeypatch):
+    """On the Panda's torque line the windows would hold joints on their limits, where gravity loads the arm
+    least (docs/pmke.md); with the default margin every predicted sample stays 5 % of the range inside."""
+    import pmke.planners.predictive.planner as predictive
+
+    knots = []
+    fit = predictive.fit_prediction_spline
+    monkeypatch.setattr(predictive, "fit_prediction_spline",
+                        lambda times, k, v0, a0: knots.append(k[1:]) or fit(times, k, v0, a0))
+    config = pmke.load_config(ROOT / "configs" / "costs" / "panda_line_torque.yaml")
+    result = pmke.plan(config, "pmke")
+    robot, K = config.robot, np.vstack(knots)
+    inset = 0.05 * (robot.upper - robot.lower)
+    assert result.ok and len(knots) == result.motion.diagnostics["updates"]
+    assert np.all(K >= robot.lower + inset - 1e-9) and np.all(K <= robot.upper - inset + 1e-9)
+    assert np.any(np.minimum(K - robot.lower, robot.upper - K) < inset + 1e-6)  # the margin binds somewhere

@@ -37,6 +37,10 @@ def _fraction(v: float) -> str | None:
     return None if 0 < v <= 1 else f"must be above 0 and at most 1 (got {v})"
 
 
+def _margin(v: float) -> str | None:
+    return None if 0 <= v < 0.5 else f"must be at least 0 and below 0.5 (got {v})"
+
+
 def _named_cost(v: str) -> str | None:
     if v in COSTS:
         return None
@@ -123,6 +127,9 @@ class WPinvSettings(TrackerSettings):
                         _metric_cost)
 
 
+# of each joint's range: a torque window's samples kept off the position limits, where gravity loads the
+# arm least and the IK step would have no room left to brake and take over the task (docs/pmke.md)
+TORQUE_LIMIT_MARGIN = 0.05
 _COST = setting("kinetic_energy", "", "the cost minimised (see pmke.costs)", _known_cost)
 
 
@@ -170,6 +177,10 @@ class PMKESettings(TrackerSettings):
     steering_brake: float | None = setting(
         None, "", "the steering brakes toward a position limit at this fraction of the acceleration limit, "
         "leaving the rest to the task (none: the IK step's own braking alone; docs/pmke.md)", _optional(_fraction))
+    limit_margin: float | None = setting(
+        None, "", "the window's samples stay this fraction of each joint's range inside its position limits "
+        f"(default: {TORQUE_LIMIT_MARGIN} for a cost of the torques, 0 otherwise; docs/pmke.md)",
+        _optional(_margin))
     solver: str = setting("newton", "", "window solver: newton (structured SQP) or slsqp (scipy)",
                           _one_of("newton", "slsqp"))
     max_iterations: int = setting(200, "", "iteration cap per window optimisation", _at_least(1))
@@ -183,6 +194,8 @@ class PMKESettings(TrackerSettings):
         for name, value in PMKE_METHODS[self.method].items():
             if getattr(self, name) is None:
                 object.__setattr__(self, name, value)  # frozen: resolved once, here
+        if self.limit_margin is None:
+            object.__setattr__(self, "limit_margin", TORQUE_LIMIT_MARGIN if get_cost(self.cost).of_torques else 0.0)
 
     def check_duration(self, duration: float) -> None:
         self.whole_steps("update_interval")

@@ -133,7 +133,8 @@ class Predictor:
         a0 = (qd_hist[-1] - qd_hist[-2]) / cfg.dt if len(qd_hist) > 1 else np.zeros(robot.nv)
         times = self._window_times(t0)
         targets = self.path.sample(times[1:])[0]
-        problem = WindowProblem(robot, q, targets, np.diff(times), cfg.cost, v0, a0, cfg.torque_window)
+        problem = WindowProblem(robot, q, targets, np.diff(times), cfg.cost, v0, a0, cfg.torque_window,
+                                cfg.limit_margin)
         z0 = self._warm_start(robot, q, times[1:], targets)
         res = self._solve(problem, z0)
         if not res.success and problem.clearance is not None:

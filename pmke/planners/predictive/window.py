@@ -56,11 +56,12 @@ class WindowProblem:
         cost: the cost minimised (a name or a :class:`~pmke.costs.Cost`).
         v0, a0: the arm's speed (rad/s) and acceleration (rad/s^2) at t0 (default rest).
         torque_model: ``spline`` or ``samples``, for a cost of the torques (see the module docstring).
+        limit_margin: the samples' bounds kept this fraction of each joint's range inside its position limits.
     """
 
     def __init__(self, robot: ArmModel, q0: np.ndarray, targets: np.ndarray, prediction_step: float | np.ndarray,
                  cost: Cost | str = "kinetic_energy", v0: np.ndarray | None = None,
-                 a0: np.ndarray | None = None, torque_model: str = "spline") -> None:
+                 a0: np.ndarray | None = None, torque_model: str = "spline", limit_margin: float = 0.0) -> None:
         self.robot, self.cost = robot, get_cost(cost)
         # a cost of the torques: on the prediction spline (speed v0 and acceleration a0 at t0,
         # rest at the end) or on the samples' differences (the first version, docs/costs.md)
@@ -70,6 +71,9 @@ class WindowProblem:
         self.ends = {"v_before": np.zeros(robot.nv) if v0 is None else np.asarray(v0, float), "last": False}
         self.q0, self.targets = np.asarray(q0, float), np.atleast_2d(targets)
         self.h, self.n = len(self.targets), robot.nv
+        span = robot.upper - robot.lower
+        inset = np.where(np.isfinite(span), limit_margin * span, 0.0) if limit_margin else 0.0
+        self._lower, self._upper = robot.lower + inset, robot.upper - inset
         self.spans = np.broadcast_to(np.asarray(prediction_step, float), (self.h,)).copy()
         self.dT = float(self.spans[0])
         # Scale so the optimiser sees numbers of order |dq|^2 whatever the arm's inertia.
@@ -142,8 +146,8 @@ class WindowProblem:
         self._ckey, self._c, self._jac = key, c, jac
 
     def bounds(self) -> tuple[np.ndarray, np.ndarray]:
-        """Joint position limits on every unknown (rad or m; inf for continuous joints)."""
-        return np.tile(self.robot.lower, self.h), np.tile(self.robot.upper, self.h)
+        """Joint position limits on every unknown, ``limit_margin`` inside (rad or m; inf for continuous joints)."""
+        return np.tile(self._lower, self.h), np.tile(self._upper, self.h)
 
     def speed_constraints(self) -> tuple[np.ndarray, np.ndarray] | None:
         """Linear inequalities ``G z + b >= 0`` keeping |q_k - q_{k-1}| / dT under the speed limits.
