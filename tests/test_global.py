@@ -7,7 +7,7 @@ import pytest
 
 import pmke
 
-from helpers import URDF, clock_budget
+from helpers import ROOT, URDF, clock_budget, small_raw
 
 # paper Table 5, global optimum / LSV
 PAPER_RATIO = {"sim1": 0.678, "sim2": 0.721, "sim3": 0.281, "sim4": 0.586}
@@ -95,3 +95,23 @@ def test_global_stops_within_ten_percent_of_its_time_limit(config):
     assert clock.reads * 1e-3 <= 1.1 * limit
     assert r.status == "time_limit" and "time limit" in r.status_reason
     assert r.metrics["max_tracking_error"] < 1e-6
+
+
+def test_globals_pmke_starts_keep_no_limit_margin(monkeypatch):
+    """A PMKE run under a torque cost keeps its window 5 % of each range off the limits (docs/pmke.md); GLOBAL's
+    PMKE starts do not: the margin's starts led its polish to a worse basin (951 against 820 on a Panda path)."""
+    from pmke.planners.wholepath import planner as global_planner
+
+    margins = []
+
+    class Recording(global_planner.PMKE):
+        def __init__(self, settings, *args, **kwargs):
+            margins.append(settings.limit_margin)
+            super().__init__(settings, *args, **kwargs)
+
+    monkeypatch.setattr(global_planner, "PMKE", Recording)
+    path = ROOT / "configs" / "costs" / "sim1_torque.yaml"
+    config = pmke.config_from_dict(small_raw(path, dt=0.05), base=path.parent, source=path)
+    assert config.settings("pmke").limit_margin == 0.05  # what a PMKE run of this config keeps
+    assert pmke.plan(config, "global").ok
+    assert len(margins) == 2 and margins == [0.0, 0.0]  # the default window and the finer one
