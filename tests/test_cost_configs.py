@@ -66,21 +66,19 @@ def test_pmke_spends_less_than_lsv_in_the_chosen_cost(name):
 
 
 @pytest.mark.slow
-def test_the_finer_torque_window_on_the_panda_tracks_only_with_room_left_at_the_limits():
+def test_the_finer_torque_window_on_the_panda_tracks_only_with_brakeable_steering():
     """panda_line_torque asks for dT = 0.5 s and steering_brake 0.25. The windows drive joints to their limits,
     where gravity loads the arm least; a joint stopped there at the IK step's full deceleration leaves the
-    others no acceleration to take over its share of the task, and the path is missed. Either the brake
-    (the steering slows toward a limit at a quarter of the deceleration) or the window's limit margin (its
-    samples 5 % of each joint's range inside the limits, the default for a cost of the torques) leaves that
-    room: with neither the motion is not valid, with either it is (docs/pmke.md)."""
+    others no acceleration to take over its share of the task, and the path is missed. With the brake (the
+    steering slows toward a limit at a quarter of the deceleration) and the default limit margin the motion
+    is valid; with neither it is not. (The margin alone happens to keep this line valid at 5 % of each range
+    but not at 4 %: it is not what the brake is, and this test does not rely on it; docs/pmke.md.)"""
     raw = yaml.safe_load((COSTS_DIR / "panda_line_torque.yaml").read_text())
     assert raw["planner"]["pmke"]["prediction_step"] == 0.5 and raw["planner"]["pmke"]["steering_brake"] == 0.25
     assert "limit_margin" not in raw["planner"]["pmke"]
     shipped = _plan("panda_line_torque", "pmke", full=True)
     del raw["planner"]["pmke"]["steering_brake"]
-    margin_alone = pmke.plan(pmke.config_from_dict(raw, base=COSTS_DIR), "pmke")
     raw["planner"]["pmke"]["limit_margin"] = 0.0
     neither = pmke.plan(pmke.config_from_dict(raw, base=COSTS_DIR), "pmke")
     assert neither.status == "tracking_failed"
     assert shipped.ok, shipped.status_reason
-    assert margin_alone.ok, margin_alone.status_reason

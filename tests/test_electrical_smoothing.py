@@ -51,3 +51,26 @@ def test_global_sharpening_lowers_the_exact_electrical_energy_on_sim2(monkeypatc
     blurred = pmke.plan(config, "global")
     assert sharp.ok and blurred.ok
     assert sharp.costs["electrical"] < 0.995 * blurred.costs["electrical"]
+
+
+def test_a_sharper_polish_cut_by_the_time_limit_is_kept_if_lower_and_the_status_says_so(monkeypatch):
+    # the polish with the narrower smoothing stops on the time limit (as if the clock ran out there): its motion
+    # is still kept where it is lower in the exact cost, but the run is not reported as finished
+    from pmke.planners.wholepath.trajopt import PathProblem
+
+    path = ROOT / "configs" / "costs" / "sim2_electrical.yaml"
+    config = pmke.config_from_dict(small_raw(path, dt=0.05), base=path.parent, source=path)
+    polish = PathProblem.polish
+
+    def cut(self, Q, *args, **kwargs):
+        res = polish(self, Q, *args, **kwargs)
+        return replace(res, message="time limit") if self.cost.smoothing < 1e-4 else res
+
+    monkeypatch.setattr(PathProblem, "polish", cut)
+    cut_short = pmke.plan(config, "global")
+    monkeypatch.setattr(PathProblem, "polish", polish)
+    monkeypatch.setattr(global_planner, "SHARPENINGS", 0)
+    blurred = pmke.plan(config, "global")
+    assert cut_short.status == "time_limit" and blurred.ok
+    assert cut_short.costs["electrical"] < 0.995 * blurred.costs["electrical"]
+    assert cut_short.metrics["max_limit_violation"] == 0.0

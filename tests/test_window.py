@@ -9,7 +9,7 @@ import pmke
 from pmke.planners.predictive.window import WindowProblem
 from pmke.planners.settings import PMKESettings
 
-from helpers import ARMS, ROOT, URDF, on_a_free_base
+from helpers import ARMS, ROOT, SLIDE_AND_SPIN, URDF, on_a_free_base
 
 
 def _problem(source: str, task: str, seed: int, cost: str = "kinetic_energy") -> tuple[WindowProblem, np.ndarray]:
@@ -166,3 +166,17 @@ def test_every_torque_window_keeps_its_samples_inside_the_limit_margin(monkeypat
     assert result.ok and len(knots) == result.motion.diagnostics["updates"]
     assert np.all(K >= robot.lower + inset - 1e-9) and np.all(K <= robot.upper - inset + 1e-9)
     assert np.any(np.minimum(K - robot.lower, robot.upper - K) < inset + 1e-6)  # the margin binds somewhere
+
+
+def test_the_limit_margin_leaves_a_continuous_joint_free_and_insets_a_sliding_one_in_metres(tmp_path):
+    urdf = tmp_path / "slide_and_spin.urdf"
+    urdf.write_text(SLIDE_AND_SPIN)
+    robot = pmke.load_robot(str(urdf), task="xy")
+    q0 = np.zeros(robot.nv)
+    lo, hi = WindowProblem(robot, q0, robot.forward(q0)[None], 1.0, cost="torque", limit_margin=0.1).bounds()
+    span = robot.upper - robot.lower
+    finite = np.isfinite(span)
+    assert not finite.all()  # the continuous joint: no limit, none made
+    np.testing.assert_array_equal(lo[~finite], robot.lower[~finite])
+    np.testing.assert_allclose(lo[finite], robot.lower[finite] + 0.1 * span[finite], rtol=0, atol=1e-15)
+    np.testing.assert_allclose(hi[finite], robot.upper[finite] - 0.1 * span[finite], rtol=0, atol=1e-15)

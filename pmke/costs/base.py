@@ -63,6 +63,15 @@ class Cost(ABC):
         steering need), or None when its rate is not one."""
         return None
 
+    def smoothed(self, model: ArmModel) -> bool:
+        """Whether the optimisers see a smoothed stand-in for a kink in this cost's rate on ``model`` that
+        :meth:`sharpened` can narrow (results always report the exact figure); False here."""
+        return False
+
+    def sharpened(self, factor: float) -> Cost:
+        """This cost with its smoothing ``factor`` times narrower (:meth:`smoothed`); itself where it has none."""
+        return self
+
     def path_integral(self, model: ArmModel, Q: np.ndarray, dts: np.ndarray, a: float = 0.0,
                       smooth: bool = False) -> float:
         """The sum of the stage terms of samples ``Q`` (N+1, n) on steps ``dts`` (N,, s), in :attr:`unit`

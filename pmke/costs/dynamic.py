@@ -263,13 +263,14 @@ class Electrical(TorqueCost):
         self.motors, self.smoothing = motors, float(smoothing)
 
     def smoothed(self, model: ArmModel) -> bool:
-        """Whether the optimisers see a smoothed rate on ``model``: without regeneration (max(x, 0))."""
+        """Whether the power's kink ``max(x, 0)`` is smoothed on ``model`` (no regeneration); the Coulomb sign's
+        tanh is smoothed either way, with its own fixed width, and is not what :meth:`sharpened` narrows."""
         return not self._m(model).regeneration
 
     def sharpened(self, factor: float) -> Electrical:
         """This cost with its power smoothing ``factor`` times narrower: a closer model of the exact rate,
         harder for a Newton method from far away (GLOBAL polishes with it from its first answer)."""
-        return Electrical(self.motors, self.smoothing / factor)
+        return type(self)(self.motors, self.smoothing / factor)
 
     def _m(self, model: ArmModel) -> Motors:
         if self.motors is None:

@@ -25,6 +25,7 @@ coarse cost before and after polishing.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable
 
@@ -287,7 +288,7 @@ class _Run:
             if not bad:
                 res = self._sharpened(res, fine)
             Q, extra = res.Q, {"full_grid_iterations": res.iterations, "message": res.message}
-            timed_out = timed_out or res.message == "time limit"
+            timed_out = any("time limit" in n for n in self.notes) or res.message == "time limit"
             start = self._best_valid_start(fine) if bad else None
             if start is not None:  # every polish broke a limit or touched something: a valid start beats them
                 name, Q = start
@@ -318,25 +319,35 @@ class _Run:
     def _sharpened(self, res: PolishResult, fine: PathProblem) -> PolishResult:
         """Where the optimiser sees a smoothed cost (electrical energy without regeneration: its max(x, 0)),
         the full-grid optimum polished again with the smoothing ten and a hundred times narrower, each from the
-        last; the answer is whichever is lowest in the exact cost and inside every limit. The smoothing of
-        1e-4 W is a tenth of the paper arm's joint power, and its optimum sat 1.5 % above the exact one on
-        sim 2 (docs/costs.md)."""
-        cost = self.cost
-        if not getattr(cost, "smoothed", lambda model: False)(self.robot):
+        last; the answer is whichever is lowest in the exact cost and inside every limit, its ``iterations``
+        those of every polish. The smoothing of 1e-4 W is a tenth of the paper arm's joint power, and its
+        optimum sat 1.6 % above the exact one on sim 2 (docs/costs.md). A polish the time limit cuts is kept if
+        it is better so far, and the run's status says the limit was reached; none starts unless a projection's
+        time is left."""
+        cost, best = self.cost, res
+        if not cost.smoothed(self.robot) or res.message == "time limit":
             return res
-        best, exact = res, fine.exact_energy(res.Q)
+        exact, iterations = fine.exact_energy(res.Q), res.iterations
         for _ in range(SHARPENINGS):
+            if clock.now() + 1.5 * self.row_time * (self.N + 1) > self.deadline:
+                self.notes.append("time limit reached before a sharper polish")
+                break
             cost = cost.sharpened(10.0)
             problem = self.problem(self.x_ref, np.full(self.N, self.cfg.dt), cost)
             out = problem.polish(best.Q, self.cfg.polish_iterations, self.deadline,
                                  lambda s: self.say(f"full grid, sharper: {s}"), tol=1e-8)
+            iterations += out.iterations
             e = fine.exact_energy(out.Q)
             self.say(f"full grid, smoothing {cost.smoothing:.0e} W: {e:.4e} {cost.unit} exact ({out.message})",
                      force=True)
-            if fine.violation(out.Q) > 1e-9 or not e < exact or out.message == "time limit":
+            if fine.violation(out.Q) <= 1e-9 and e < exact:
+                best, exact = out, e
+            if out.message == "time limit":
+                self.notes.append("time limit reached during a sharper polish")
                 break
-            best, exact = out, e
-        return best
+            if best is not out:  # no lower: a narrower smoothing will not help either
+                break
+        return dataclasses.replace(best, iterations=iterations)
 
     def _best_valid_start(self, fine: PathProblem) -> tuple[str, np.ndarray] | None:
         """The lowest-cost start on the full grid inside every limit and clear of every collision, or None."""
