@@ -72,6 +72,8 @@ CASES = {
     "missing length": (_drop("path", "length"), ["path.length", "required"]),
     "update interval not multiple": (_pmke("update_interval", 0.505), ["planner.pmke.update_interval"]),
     "prediction step not multiple": (_pmke("prediction_step", 1.003), ["planner.pmke.prediction_step"]),
+    "prediction step overflowing": (_pmke("prediction_step", 1.797693134862316e306),  # hypothesis found it
+                                    ["planner.pmke.prediction_step", "whole multiple"]),
     "horizon zero": (_pmke("horizon", 0), ["planner.pmke.horizon", "between 1 and"]),
     "horizon huge": (_pmke("horizon", 1000000), ["planner.pmke.horizon", "between 1 and 50"]),
     "horizon not integer": (_pmke("horizon", 1.5), ["planner.pmke.horizon", "whole number"]),

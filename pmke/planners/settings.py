@@ -74,6 +74,8 @@ def _metric_cost(v: str) -> str | None:
 def whole_multiple(value: float, step: float) -> int | None:
     """``value / step`` when it is a whole number of at least 1 (to 1e-6), else None."""
     k = value / step
+    if not np.isfinite(k):  # a value so large that the ratio overflows is no whole number of steps either
+        return None
     return int(round(k)) if abs(k - round(k)) <= 1e-6 and round(k) >= 1 else None
 
 
