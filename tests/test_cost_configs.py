@@ -77,8 +77,7 @@ def test_the_finer_torque_window_on_the_panda_tracks_only_with_brakeable_steerin
     assert raw["planner"]["pmke"]["prediction_step"] == 0.5 and raw["planner"]["pmke"]["steering_brake"] == 0.25
     assert "limit_margin" not in raw["planner"]["pmke"]
     shipped = _plan("panda_line_torque", "pmke", full=True)
-    del raw["planner"]["pmke"]["steering_brake"]
-    raw["planner"]["pmke"]["limit_margin"] = 0.0
+    raw["planner"]["pmke"].update(steering_brake=0.0, limit_margin=0.0)  # 0: off (each defaults on here)
     neither = pmke.plan(pmke.config_from_dict(raw, base=COSTS_DIR), "pmke")
     assert neither.status == "tracking_failed"
     assert shipped.ok, shipped.status_reason

@@ -79,6 +79,7 @@ CASES = {
     "horizon not integer": (_pmke("horizon", 1.5), ["planner.pmke.horizon", "whole number"]),
     "limit margin half the range": (_pmke("limit_margin", 0.5), ["planner.pmke.limit_margin", "below 0.5"]),
     "limit margin negative": (_pmke("limit_margin", -0.1), ["planner.pmke.limit_margin", "at least 0"]),
+    "steering brake above one": (_pmke("steering_brake", 1.5), ["planner.pmke.steering_brake", "at most 1"]),
     "unknown planner": (_set("planner", "name", "pmk"), ["pmk", "pmke"]),
     "missing urdf file": (_set("robot", "urdf", "nowhere.urdf"), ["nowhere.urdf", "no such URDF"]),
 }

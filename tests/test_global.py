@@ -97,16 +97,17 @@ def test_global_stops_within_ten_percent_of_its_time_limit(config):
     assert r.metrics["max_tracking_error"] < 1e-6
 
 
-def test_globals_pmke_starts_keep_no_limit_margin(monkeypatch):
+def test_globals_pmke_starts_keep_no_limit_margin_and_their_own_brakes(monkeypatch):
     """A PMKE run under a torque cost keeps its window 5 % of each range off the limits (docs/pmke.md); GLOBAL's
     PMKE starts do not: the margin's starts led its polish to a worse basin (951 against 820 on a Panda path)."""
     from pmke.planners.wholepath import planner as global_planner
 
-    margins = []
+    margins, brakes = [], []
 
     class Recording(global_planner.PMKE):
         def __init__(self, settings, *args, **kwargs):
             margins.append(settings.limit_margin)
+            brakes.append(settings.steering_brake)
             super().__init__(settings, *args, **kwargs)
 
     monkeypatch.setattr(global_planner, "PMKE", Recording)
@@ -115,3 +116,4 @@ def test_globals_pmke_starts_keep_no_limit_margin(monkeypatch):
     assert config.settings("pmke").limit_margin == 0.05  # what a PMKE run of this config keeps
     assert pmke.plan(config, "global").ok
     assert len(margins) == 2 and margins == [0.0, 0.0]  # the default window and the finer one
+    assert brakes == [0.0, 0.25]  # the default window's steering as before, the finer one's braked

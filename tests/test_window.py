@@ -143,11 +143,14 @@ def test_the_limit_margin_insets_every_sample_by_its_share_of_the_joint_range():
     np.testing.assert_array_equal(plain[0], np.tile(robot.lower, 3))  # the default of the problem: none
 
 
-@pytest.mark.parametrize("cost,margin", [("torque", 0.05), ("electrical", 0.05), ("kinetic_energy", 0.0),
-                                         ("joint_speed", 0.0)])
-def test_the_limit_margin_defaults_by_cost(cost, margin):
-    assert PMKESettings(cost=cost).limit_margin == margin
+@pytest.mark.parametrize("cost,margin,brake", [("torque", 0.05, 0.25), ("electrical", 0.05, 0.25),
+                                               ("kinetic_energy", 0.0, 0.0), ("joint_speed", 0.0, 0.0)])
+def test_the_limit_margin_and_the_steering_brake_default_by_cost(cost, margin, brake):
+    assert PMKESettings(cost=cost).limit_margin == margin and PMKESettings(cost=cost).steering_brake == brake
     assert PMKESettings(cost=cost, limit_margin=0.1).limit_margin == 0.1
+    assert PMKESettings(cost=cost, steering_brake=0.0).steering_brake == 0.0  # given: it wins, 0 is off
+    tracker = pmke.make_planner("pmke", PMKESettings(cost=cost)).tracker(pmke.load_robot(str(URDF), task="xy"))
+    assert (tracker.steering_change is None) == (brake == 0.0)  # the IK step brakes the steering or not
 
 
 def test_every_torque_window_keeps_its_samples_inside_the_limit_margin(monkeypatch):

@@ -37,6 +37,10 @@ def _fraction(v: float) -> str | None:
     return None if 0 < v <= 1 else f"must be above 0 and at most 1 (got {v})"
 
 
+def _share(v: float) -> str | None:
+    return None if 0 <= v <= 1 else f"must be at least 0 and at most 1 (got {v})"
+
+
 def _margin(v: float) -> str | None:
     return None if 0 <= v < 0.5 else f"must be at least 0 and below 0.5 (got {v})"
 
@@ -132,6 +136,7 @@ class WPinvSettings(TrackerSettings):
 # of each joint's range: a torque window's samples kept off the position limits, where gravity loads the
 # arm least and the IK step would have no room left to brake and take over the task (docs/pmke.md)
 TORQUE_LIMIT_MARGIN = 0.05
+TORQUE_STEERING_BRAKE = 0.25  # of the deceleration: the same room, left by the steering (docs/pmke.md)
 _COST = setting("kinetic_energy", "", "the cost minimised (see pmke.costs)", _known_cost)
 
 
@@ -178,7 +183,8 @@ class PMKESettings(TrackerSettings):
         "prediction once the time left is the window (false, the paper) (by method: paper false, improved true)")
     steering_brake: float | None = setting(
         None, "", "the steering brakes toward a position limit at this fraction of the acceleration limit, "
-        "leaving the rest to the task (none: the IK step's own braking alone; docs/pmke.md)", _optional(_fraction))
+        f"leaving the rest to the task (0: the IK step's own braking alone; default: {TORQUE_STEERING_BRAKE} "
+        "for a cost of the torques, 0 otherwise; docs/pmke.md)", _optional(_share))
     limit_margin: float | None = setting(
         None, "", "the window's samples stay this fraction of each joint's range inside its position limits "
         f"(default: {TORQUE_LIMIT_MARGIN} for a cost of the torques, 0 otherwise; docs/pmke.md)",
@@ -196,8 +202,11 @@ class PMKESettings(TrackerSettings):
         for name, value in PMKE_METHODS[self.method].items():
             if getattr(self, name) is None:
                 object.__setattr__(self, name, value)  # frozen: resolved once, here
+        torques = get_cost(self.cost).of_torques
         if self.limit_margin is None:
-            object.__setattr__(self, "limit_margin", TORQUE_LIMIT_MARGIN if get_cost(self.cost).of_torques else 0.0)
+            object.__setattr__(self, "limit_margin", TORQUE_LIMIT_MARGIN if torques else 0.0)
+        if self.steering_brake is None:
+            object.__setattr__(self, "steering_brake", TORQUE_STEERING_BRAKE if torques else 0.0)
 
     def check_duration(self, duration: float) -> None:
         self.whole_steps("update_interval")
