@@ -109,7 +109,7 @@ class Tracker:
         dt: IK step, s (for the velocity and acceleration limits; None: neither).
         metric: ``W(q)`` for a weighted step (see the module docstring); None: Euclidean.
         steering_brake: the secondary step's braking at this fraction of the acceleration limits (see the
-            module docstring); None: the step's own box alone.
+            module docstring); None or 0: the step's own box alone.
     """
 
     def __init__(self, robot: ArmModel, singular_threshold: float = 1e-2, corrections: int = 1,
@@ -124,6 +124,7 @@ class Tracker:
         self.near = NearCache()  # this loop's last distances: most steps need no new ones
         self._factor: tuple[np.ndarray | None, np.ndarray | None] = (None, None)  # the last W and its Cholesky factor
         self._all_finite_change = bool(np.all(np.isfinite(self.max_change)))
+        steering_brake = steering_brake or None  # 0 is off, as None: no share of the deceleration to keep
         self.steering_change = None if steering_brake is None else self.max_change * steering_brake
         # _room's vectors of 2 n: the lower side then the upper, the lower one's sign flipped
         twice = lambda v: np.concatenate((v, v))  # noqa: E731

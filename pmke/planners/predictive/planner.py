@@ -62,7 +62,7 @@ class PMKE(Planner):
         cost = get_cost(s.cost)
         # costs of the torques have no metric of their own: they steer in the inertia metric
         metric = cost.as_metric() or get_cost("kinetic_energy")
-        return super().tracker(model, metric if s.steering == "metric" else None, s.steering_brake or None)
+        return super().tracker(model, metric if s.steering == "metric" else None, s.steering_brake)
 
     def _plan(self, model: ArmModel, path: TimedPath, q_init: np.ndarray) -> Motion:
         state = Predictor(self.settings, model, path)
