@@ -22,8 +22,10 @@ prediction it is the inertia-weighted step); the window is longer (h = 6,
 end is the path's own rest. Each window still uses the path only up to
 ``t0 + h dT``: the planner stays online.
 
-A window whose optimiser fails (or returns an infeasible point) keeps the
-previous prediction; the motion's diagnostics count such windows.
+A window whose optimiser fails (or returns an infeasible point) from the previous
+prediction is solved once more from the first window's start, the path followed from
+the arm's state (``restarted_updates``); one that fails from both keeps the previous
+prediction, and the motion's diagnostics count such windows (``failed_updates``).
 """
 
 from __future__ import annotations
@@ -102,7 +104,7 @@ class Predictor:
         self.spline = None
         self.pred, self.pred_from = np.zeros((0, robot.nv)), 0
         self.times_ms: list[float] = []
-        self.failed = self.clearance_dropped = 0
+        self.failed = self.clearance_dropped = self.restarted = 0
         self.messages: list[str] = []
 
     def updates_at(self, i: int) -> bool:
@@ -143,8 +145,15 @@ class Predictor:
             problem.clearance = None
             res = self._solve(problem, z0)
             self.clearance_dropped += 1
-        feasible = np.all(np.isfinite(res.x)) and np.max(np.abs(problem.constraints(res.x))) < 1e-6
-        if res.success and feasible:
+        accepted = self._accepted(problem, res)
+        if not accepted and self.spline is not None:
+            # the previous prediction led the optimiser where it could not go on (under a cost of the torques,
+            # a joint held on its limit): the start a first window has, the path followed from here, has a go
+            again = self._solve(problem, self._projected(robot, q, targets))
+            if self._accepted(problem, again):
+                res, accepted = again, True
+                self.restarted += 1
+        if accepted:
             knots = problem.configurations(res.x)
             self.spline = fit_prediction_spline(times, knots, v0, a0)
             self.pred = self.pred[:0]
@@ -152,6 +161,11 @@ class Predictor:
             self.failed += 1
             self.messages.append(f"t0 = {t0:.2f} s: {res.message}")
         self.times_ms.append((time.perf_counter() - start) * 1e3)
+
+    @staticmethod
+    def _accepted(problem: WindowProblem, res) -> bool:  # noqa: ANN001
+        """Whether a window's answer is a prediction: the optimiser converged to a point on the path."""
+        return bool(res.success and np.all(np.isfinite(res.x)) and np.max(np.abs(problem.constraints(res.x))) < 1e-6)
 
     def _window_times(self, t0: float) -> np.ndarray:
         """t0, t0 + dT, ..., t0 + h dT; with receding_end cut at T (the last span shorter, at least dT / 4)."""
@@ -203,11 +217,21 @@ class Predictor:
             guesses.append(prev)
         return np.concatenate(guesses)
 
+    @staticmethod
+    def _projected(robot: ArmModel, q: np.ndarray, targets: np.ndarray) -> np.ndarray:
+        """The first window's start: each sample the one before projected onto the path, from ``q``."""
+        guesses, prev = [], q
+        for x in targets:
+            prev = project(robot, prev, x, iters=10, tol=1e-10)[0]
+            guesses.append(prev)
+        return np.concatenate(guesses)
+
     def diagnostics(self) -> dict:
         ms = np.array(self.times_ms) if self.times_ms else np.zeros(1)
         out = {
             "updates": len(self.times_ms),
             "failed_updates": self.failed,
+            **({"restarted_updates": self.restarted} if self.restarted else {}),
             **({"clearance_dropped": self.clearance_dropped} if self.clearance_dropped else {}),
             "update_time_ms": {"mean": float(ms.mean()), "max": float(ms.max())},
         }
