@@ -99,15 +99,17 @@ def test_global_stops_within_ten_percent_of_its_time_limit(config):
 
 def test_globals_pmke_starts_keep_no_limit_margin_and_their_own_brakes(monkeypatch):
     """A PMKE run under a torque cost keeps its window 5 % of each range off the limits (docs/pmke.md); GLOBAL's
-    PMKE starts do not: the margin's starts led its polish to a worse basin (951 against 820 on a Panda path)."""
+    PMKE starts do not: the margin's starts led its polish to a worse basin (951 against 820 on a Panda path).
+    Nor are their intervals played out first (interval_check): a start need not be a motion one could run."""
     from pmke.planners.wholepath import planner as global_planner
 
-    margins, brakes = [], []
+    margins, brakes, checks = [], [], []
 
     class Recording(global_planner.PMKE):
         def __init__(self, settings, *args, **kwargs):
             margins.append(settings.limit_margin)
             brakes.append(settings.steering_brake)
+            checks.append(settings.interval_check)
             super().__init__(settings, *args, **kwargs)
 
     monkeypatch.setattr(global_planner, "PMKE", Recording)
@@ -117,3 +119,4 @@ def test_globals_pmke_starts_keep_no_limit_margin_and_their_own_brakes(monkeypat
     assert pmke.plan(config, "global").ok
     assert len(margins) == 2 and margins == [0.0, 0.0]  # the default window and the finer one
     assert brakes == [0.0, 0.25]  # the default window's steering as before, the finer one's braked
+    assert config.settings("pmke").interval_check and checks == [False, False]

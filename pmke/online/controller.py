@@ -129,6 +129,8 @@ class Controller:
             self.predictor = StreamPredictor(settings, robot, self.path)
         secondary = self.predictor.secondary if self.predictor else None
         self.loop = TrackingLoop(robot, q0, self.dt, self.planner.tracker(robot), self.n_steps, secondary)
+        if self.predictor is not None:
+            self.predictor.play_with(self.loop.tracker, self.n_steps)
         lo, hi = self.loop.tracker.lower, self.loop.tracker.upper
         # np.isclose(q, limit, atol=1e-9) without its per-call cost; an infinite limit is never near
         self._lo, self._hi, self._lo_tol, self._hi_tol = lo, hi, _near(lo), _near(hi)

@@ -37,7 +37,8 @@ from pmke.planners.base import TrackingLoop
 from pmke.planners.predictive.planner import Predictor
 
 FAILED, TAKEN = "failed", "taken"  # results: a window whose worker raised (late); one installed already
-COUNTS = ("failed", "short", "clearance_dropped", "restarted")  # a window's additions to the predictor's counts
+# a window's additions to the predictor's counts
+COUNTS = ("failed", "short", "clearance_dropped", "restarted", "rejected", "coasted")
 TAIL = 2  # the last velocities a replay reads (the step's and the window's start acceleration)
 BACKLOG = 2  # jobs handed over and not answered yet, at most: a pipe's buffer holds them, so a send never blocks
 _PARENT_ENDS: set = set()  # the tick's ends of the live workers' pipes: a forked worker closes its copies
@@ -58,6 +59,9 @@ class StreamPredictor(Predictor):
             self.short += 1
         return inside
 
+    def _played_steps(self, i: int) -> int:  # those whose targets are pushed
+        return max(0, min(super()._played_steps(i), int(np.floor((self.path.until + SNAP) / self.cfg.dt)) - i))
+
     def _update(self, t0: float, q: np.ndarray, qd_hist: np.ndarray, robot) -> None:  # noqa: ANN001
         if self.path.until <= t0 + SNAP:  # no sample ahead to aim at: the spline goes on
             return
@@ -65,7 +69,7 @@ class StreamPredictor(Predictor):
             return super()._update(t0, q, qd_hist, robot)
         done = self.owner.window_result(round(t0 / self.cfg.dt))
         if done is not None:  # the worker's window: its spline, and what it adds to the counts
-            self.spline, self.pred = done["spline"], self.pred[:0]
+            self.spline, self.pred, self.coast_to = done["spline"], self.pred[:0], done["coast_to"]
             self.times_ms += done["times_ms"]
             self.messages += done["messages"]
             for k in COUNTS:
@@ -87,6 +91,7 @@ class Job:
     ts: np.ndarray
     xs: np.ndarray
     spline: Any
+    coast_to: int = -1
 
 
 class Solver:
@@ -99,12 +104,13 @@ class Solver:
         # one loop for every job: a replay writes the rows it steps over and reads only q_j and the last qd
         self.loop = TrackingLoop(robot, owner.q_init, owner.dt, owner.planner.tracker(robot), owner.n_steps,
                                  self.pred.secondary)
+        self.pred.play_with(self.loop.tracker, owner.n_steps)
 
     def solve(self, job: Job) -> dict[str, Any]:
         pred, loop, dt = self.pred, self.loop, self.dt
         pred.path = PushedPath.of(self.T, job.ts, job.xs)
         # the spline evaluated afresh where the tick used a cached evaluation: the same times, the same bits
-        pred.spline, pred.pred, pred.pred_from = job.spline, pred.pred[:0], 0
+        pred.spline, pred.pred, pred.pred_from, pred.coast_to = job.spline, pred.pred[:0], 0, job.coast_to
         pred.times_ms, pred.messages = [], []
         for k in COUNTS:
             setattr(pred, k, 0)
@@ -113,7 +119,7 @@ class Solver:
         for k in range(job.j, job.i):
             loop.step(pred.path.at((k + 1) * dt))
         pred._update(job.i * dt, loop.q[job.i], loop.qd[: job.i], loop.model)
-        return {"spline": pred.spline, "times_ms": pred.times_ms, "messages": pred.messages,
+        return {"spline": pred.spline, "coast_to": pred.coast_to, "times_ms": pred.times_ms, "messages": pred.messages,
                 **{k: getattr(pred, k) for k in COUNTS}}
 
 
@@ -146,9 +152,11 @@ class _Worker:
             return  # not yet: a window launched with part of its samples would be cut short for nothing
         if self.dead or self.in_flight >= BACKLOG:
             return  # the worker is behind: this window will be late; the tick must never wait to hand it over
-        ts, xs = path.reads(np.concatenate([np.arange(j + 1, i + 1) * dt, window]))
+        played = np.arange(i + 1, i + 1 + pred._played_steps(i)) * dt if pred.player else np.zeros(0)
+        ts, xs = path.reads(np.concatenate([np.arange(j + 1, i + 1) * dt, window, played]))
         anchor = (loop.model.q_anchor, loop.model.b_anchor) if loop.floating else None
-        job = Job(i, j, loop.q[j].copy(), loop.qd[max(0, j - TAIL):j].copy(), anchor, ts, xs, pred.spline)
+        job = Job(i, j, loop.q[j].copy(), loop.qd[max(0, j - TAIL):j].copy(), anchor, ts, xs, pred.spline,
+                  pred.coast_to)
         self.results[i] = None
         self.in_flight += 1
         self._send(job)

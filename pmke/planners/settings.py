@@ -189,6 +189,10 @@ class PMKESettings(TrackerSettings):
         None, "", "the window's samples stay this fraction of each joint's range inside its position limits "
         f"(default: {TORQUE_LIMIT_MARGIN} for a cost of the torques, 0 otherwise; docs/pmke.md)",
         _optional(_margin))
+    interval_check: bool | None = setting(
+        None, "", "play each window's update interval out before its prediction steers the arm, and where it "
+        "misses the path let the previous prediction go on (default: true for a cost of the torques, false "
+        "otherwise; docs/pmke.md)")
     solver: str = setting("newton", "", "window solver: newton (structured SQP) or slsqp (scipy)",
                           _one_of("newton", "slsqp"))
     max_iterations: int = setting(200, "", "iteration cap per window optimisation", _at_least(1))
@@ -207,6 +211,8 @@ class PMKESettings(TrackerSettings):
             object.__setattr__(self, "limit_margin", TORQUE_LIMIT_MARGIN if torques else 0.0)
         if self.steering_brake is None:
             object.__setattr__(self, "steering_brake", TORQUE_STEERING_BRAKE if torques else 0.0)
+        if self.interval_check is None:
+            object.__setattr__(self, "interval_check", torques)
 
     def check_duration(self, duration: float) -> None:
         self.whole_steps("update_interval")

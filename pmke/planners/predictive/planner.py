@@ -40,6 +40,7 @@ from pmke.model.interface import ArmModel, project
 from pmke.paths.curves import TimedPath
 from pmke.planners.base import Planner, run_tracking
 from pmke.planners.motion import Motion
+from pmke.planners.predictive.lookahead import MISSED, played_error
 from pmke.planners.predictive.spline import fit_prediction_spline
 from pmke.planners.predictive.window import WindowProblem
 from pmke.planners.predictive.windowsolve import solve_window
@@ -67,9 +68,9 @@ class PMKE(Planner):
         return super().tracker(model, metric if s.steering == "metric" else None, s.steering_brake)
 
     def _plan(self, model: ArmModel, path: TimedPath, q_init: np.ndarray) -> Motion:
-        state = Predictor(self.settings, model, path)
-        motion = run_tracking(model, path, q_init, self.settings.dt, self.tracker(model), state.secondary,
-                              self.deadline)
+        state, tracker = Predictor(self.settings, model, path), self.tracker(model)
+        state.play_with(tracker, path.steps(self.settings.dt))
+        motion = run_tracking(model, path, q_init, self.settings.dt, tracker, state.secondary, self.deadline)
         motion.diagnostics = state.diagnostics()
         if state.failed:
             first = state.messages[0] if state.messages else ""
@@ -104,8 +105,15 @@ class Predictor:
         self.spline = None
         self.pred, self.pred_from = np.zeros((0, robot.nv)), 0
         self.times_ms: list[float] = []
-        self.failed = self.clearance_dropped = self.restarted = 0
+        self.failed = self.clearance_dropped = self.restarted = self.rejected = self.coasted = 0
         self.messages: list[str] = []
+        self.player: tuple[Tracker, int] | None = None  # the IK step and the run's steps, for interval_check
+        self.coast_to = -1  # no steering before this step (interval_check)
+
+    def play_with(self, tracker: Tracker, n_steps: int) -> None:
+        """The run's IK step and its number of steps: with ``interval_check`` each window's interval is played
+        out on a copy of this step before the window is installed (:mod:`~pmke.planners.predictive.lookahead`)."""
+        self.player = (tracker, n_steps) if self.cfg.interval_check else None
 
     def updates_at(self, i: int) -> bool:
         """Whether a window installs at step i: an update tick up to the last start (and any update tick while
@@ -116,7 +124,7 @@ class Predictor:
         """The null-space vector of step i (``robot``: the model at this step, a free base anchored at ``q``)."""
         if self.updates_at(i):
             self._update(i * self.cfg.dt, q, qd_hist, robot)
-        if self.spline is None:
+        if self.spline is None or i < self.coast_to:
             return None
         if i - self.pred_from >= len(self.pred):
             self._evaluate(i)
@@ -155,12 +163,46 @@ class Predictor:
                 self.restarted += 1
         if accepted:
             knots = problem.configurations(res.x)
-            self.spline = fit_prediction_spline(times, knots, v0, a0)
+            spline = fit_prediction_spline(times, knots, v0, a0)
+            if self.player is not None:
+                spline = self._played(spline, t0, q, qd_hist, robot)
+            self.spline = spline
             self.pred = self.pred[:0]
         else:
             self.failed += 1
             self.messages.append(f"t0 = {t0:.2f} s: {res.message}")
         self.times_ms.append((time.perf_counter() - start) * 1e3)
+
+    def _played(self, spline, t0: float, q: np.ndarray, qd_hist: np.ndarray, robot: ArmModel):  # noqa: ANN001, ANN201
+        """The spline to install at t0 (``interval_check``): the new one where its update interval, played out,
+        keeps the path; else the previous one where that keeps it; else the new one with no steering over the
+        interval (the cost's metric step alone, ``coast_to``) where that keeps it; else the new one."""
+        tracker, n_steps = self.player
+        i, dt = round(t0 / self.cfg.dt), self.cfg.dt
+        steps = self._played_steps(i)
+
+        def keeps(s) -> bool:  # noqa: ANN001 - a spline, or None: no steering
+            steering = None
+            if s is not None:
+                pred = s(np.minimum((i + 1 + np.arange(steps)) * dt, s.x[-1]))
+                steering = lambda k, _q: pred[k - i]  # noqa: E731
+            return played_error(tracker, robot, self.path, q, qd_hist[-1:], i, steps, n_steps, dt, steering) <= MISSED
+
+        if keeps(spline):
+            return spline
+        if self.spline is not None and keeps(self.spline):
+            self.rejected += 1
+            return self.spline
+        if keeps(None):
+            self.rejected, self.coasted, self.coast_to = self.rejected + 1, self.coasted + 1, i + steps
+        return spline
+
+    def _played_steps(self, i: int) -> int:
+        """The IK steps from step i to the next update (the end, after the last)."""
+        j = i + self.every
+        while j * self.cfg.dt <= self.path.duration + 1e-9 and not self.updates_at(j):
+            j += self.every
+        return j - i
 
     @staticmethod
     def _accepted(problem: WindowProblem, res) -> bool:  # noqa: ANN001
@@ -232,6 +274,8 @@ class Predictor:
             "updates": len(self.times_ms),
             "failed_updates": self.failed,
             **({"restarted_updates": self.restarted} if self.restarted else {}),
+            **({"rejected_updates": self.rejected} if self.rejected else {}),
+            **({"coasted_updates": self.coasted} if self.coasted else {}),
             **({"clearance_dropped": self.clearance_dropped} if self.clearance_dropped else {}),
             "update_time_ms": {"mean": float(ms.mean()), "max": float(ms.max())},
         }

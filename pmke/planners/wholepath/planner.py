@@ -125,13 +125,14 @@ class _Run:
     def _pmke_settings(self, **finer: float) -> PMKESettings:
         """PMKE at its defaults (or ``finer`` ones), with GLOBAL's IK step and cost: a PMKE start.
 
-        Its windows keep no margin from the joint limits, and its steering no brake but the finer window's: they
-        keep a PMKE motion trackable, while a start only has to lead the polish into a good basin, and the
-        polish keeps the limits itself (with the torque margin's starts, GLOBAL ended 16 % higher on a random
-        Panda path, 951 against 820)."""
+        Its windows keep no margin from the joint limits, its steering no brake but the finer window's, and its
+        intervals are not played out first: they keep a PMKE motion trackable, while a start only has to lead the
+        polish into a good basin, and the polish keeps the limits itself (with the torque margin's starts, GLOBAL
+        ended 16 % higher on a random Panda path, 951 against 820)."""
         cfg = self.cfg
         return PMKESettings(dt=cfg.dt, singular_threshold=cfg.singular_threshold, corrections=cfg.corrections,
-                            cost=cfg.cost, **{"limit_margin": 0.0, "steering_brake": 0.0, **finer})
+                            cost=cfg.cost, **{"limit_margin": 0.0, "steering_brake": 0.0, "interval_check": False,
+                                              **finer})
 
     def _drift(self, target: np.ndarray) -> Callable:
         """Null-space drift toward ``target`` with time constant T/3: a differently shaped start."""

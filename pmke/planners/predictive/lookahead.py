@@ -1,0 +1,54 @@
+"""The interval check: a window's update interval played out before its prediction steers the arm.
+
+Under a cost of the torques a window can steer the null space so fast that, within the acceleration
+limits, the task can no longer be followed a few tenths of a second later: on random Panda paths one
+motion in twenty missed the path by up to 18 mm (docs/pmke.md). The IK steps of the interval depend only
+on the arm's state at the update tick, the path and the prediction, all known when the window is solved,
+so they can be played out first, on a copy of the IK step: where they miss the path, the window's
+prediction gives way to the previous one (or to none, the cost's metric step alone) where that one keeps
+it. It looks no further ahead than the window did, so PMKE stays online.
+"""
+
+from __future__ import annotations
+
+import copy
+from collections.abc import Callable
+
+import numpy as np
+
+from pmke.model.interface import ArmModel
+from pmke.model.near import NearCache
+from pmke.paths.curves import TimedPath
+from pmke.planners.base import TrackingLoop
+from pmke.planners.tracker import Tracker
+
+MISSED = 1e-6  # m: a step this far off the path misses it (the verdict's tracking tolerance)
+
+
+def played_error(tracker: Tracker, robot: ArmModel, path: TimedPath, q: np.ndarray, qd_recent: np.ndarray,
+                 i: int, steps: int, n_steps: int, dt: float, steering: Callable[[int, np.ndarray], np.ndarray]
+                 | None) -> float:
+    """The largest position error (m) of IK steps i .. i + steps - 1 played out from ``q`` at step i, the
+    previous velocities ``qd_recent`` (k, n) and ``robot`` (the model at step i, on a free base anchored
+    at ``q``), the secondary step ``steering(k, q_k)`` (rad or m; None: none), in a run of ``n_steps``.
+
+    The steps are the tracking loop's own (:class:`~pmke.planners.base.TrackingLoop` resumed at i), on a copy
+    of ``tracker`` with its own caches, so the run that follows is not touched.
+    """
+    steps = min(steps, n_steps - i)
+    if steps <= 0:
+        return 0.0
+    sim = copy.copy(tracker)
+    sim.near, sim._factor = NearCache(), (None, None)
+    secondary = None if steering is None else (lambda k, qk, _h, model: model.difference(qk, steering(k, qk)))
+    loop = TrackingLoop(robot, q, dt, sim, n_steps, secondary)
+    loop.resume(i, q, qd_recent, robot if robot.free_base is not None else None)
+    x_ref = path.sample((i + 1 + np.arange(steps)) * dt)[0]
+    for x_next in x_ref:
+        loop.step(x_next)
+    placement, _ = loop.model.kinematics(loop.q[i + steps])
+    x = np.vstack((loop.x[i + 1:i + steps], loop.model.task_vector(placement)))
+    d = x_ref - x
+    if robot.task == "pose":
+        d = d[:, :3]
+    return float(np.max(np.linalg.norm(d, axis=1)))
