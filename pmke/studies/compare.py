@@ -22,6 +22,8 @@ from pmke.planners import Progress, planner_class
 Artifacts = Callable[[Path, dict, dict[str, dict[str, Result]]], list[str] | None]  # returns the problems
 
 REFERENCE = "pmke"
+# PMKE's window counts a row carries (docs/planners.md)
+WINDOW_COUNTS = ("updates", "failed_updates", "restarted_updates", "rejected_updates", "coasted_updates")
 
 
 def default_configs() -> list[Path]:
@@ -141,7 +143,7 @@ def _row(name: str, per: dict[str, Result | str], cost: str = "kinetic_energy") 
             "max_tracking_error": r.metrics["max_tracking_error"],
             **({"min_distance": r.metrics["min_distance"]} if "min_distance" in r.metrics else {}),
             "wall_time": r.wall_time,
-            **({k: r.motion.diagnostics[k] for k in ("updates", "failed_updates") if k in r.motion.diagnostics}),
+            **({k: r.motion.diagnostics[k] for k in WINDOW_COUNTS if k in r.motion.diagnostics}),
         }
     return row
 
