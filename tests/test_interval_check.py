@@ -12,8 +12,9 @@ from pmke.online import Controller
 from pmke.planners import make_planner
 from pmke.planners.predictive import lookahead, planner
 from pmke.planners.settings import PMKESettings
+from pmke.planners.tracker import Tracker
 
-from helpers import PAPER
+from helpers import ARMS, PAPER
 
 # a random Panda path (benchmarks/random_panda_torque.py's seed 3, its 5th): under the torque cost the window at
 # t0 = 4.5 s steered the null space so fast that, within the acceleration limits, the path was missed by 18 mm
@@ -48,6 +49,22 @@ def test_the_played_steps_are_the_runs_own(i, steps):
     played = lookahead.played_error(tracker, cfg.robot, cfg.path, motion.q[i], motion.qd[i - 1:i], i, steps, n,
                                     cfg.dt, None)
     assert played == np.max(tracking_errors(cfg.robot, motion)[i + 1:i + steps + 1])
+
+
+@pytest.mark.parametrize("config", [PAPER / "sim1.yaml", ARMS / "panda_line.yaml"])
+def test_where_every_interval_keeps_the_path_the_check_changes_nothing(config, monkeypatch):
+    """The run's steps are the played ones (taken from the play, not computed again): the motion is the one
+    planned without the check, to the bit, and no step of the run was solved twice."""
+    cfg = pmke.load_config(config)
+    solved = []
+    real = Tracker._step
+    monkeypatch.setattr(Tracker, "_step", lambda self, *a: solved.append(1) or real(self, *a))
+    on = make_planner("pmke", PMKESettings(dt=cfg.dt, interval_check=True)).plan(cfg.robot, cfg.path, cfg.q_init)
+    played = len(solved)
+    off = make_planner("pmke", PMKESettings(dt=cfg.dt, interval_check=False)).plan(cfg.robot, cfg.path, cfg.q_init)
+    assert "rejected_updates" not in on.diagnostics
+    assert np.array_equal(on.q, off.q)
+    assert played == len(solved) - played == len(on.t) - 1  # the plays' steps; the run took them all from there
 
 
 def test_windows_whose_intervals_all_miss_leave_the_inertia_weighted_step(monkeypatch):

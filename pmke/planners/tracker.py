@@ -117,6 +117,8 @@ class Tracker:
                  steering_brake: float | None = None) -> None:
         self.robot, self.threshold, self.corrections, self.metric = robot, singular_threshold, corrections, metric
         self.tol = 1e-11
+        # steps already taken from the same inputs (PMKE's interval_check plays an interval out first): their results
+        self.memo: dict | None = None
         self.lower, self.upper = robot.lower, robot.upper
         self.max_step = robot.velocity_limit * dt if dt else np.full(robot.nv, np.inf)
         self.max_change = robot.acceleration_limit * dt**2 if dt else np.full(robot.nv, np.inf)
@@ -345,6 +347,17 @@ class Tracker:
         ``dq_prev``: the previous step (zeros at the start: the arm starts from rest);
         ``steps_left``: steps to the end of the run, this one included (the arm ends at rest).
         """
+        if self.memo is not None:  # the step is a function of these inputs alone (on a fixed base)
+            key = (q.tobytes(), x_next.tobytes(), None if dq0 is None else dq0.tobytes(),
+                   None if dq_prev is None else dq_prev.tobytes(), steps_left)
+            if (done := self.memo.get(key)) is not None:
+                return done
+            self.memo[key] = done = self._step(q, x_next, dq0, dq_prev, steps_left)
+            return done
+        return self._step(q, x_next, dq0, dq_prev, steps_left)
+
+    def _step(self, q: np.ndarray, x_next: np.ndarray, dq0: np.ndarray | None, dq_prev: np.ndarray | None,
+              steps_left: int | None) -> StepResult:
         robot = self.robot
         placement, J = robot.kinematics(q)
         x = robot.task_vector(placement)

@@ -6,7 +6,8 @@ motion in twenty missed the path by up to 18 mm (docs/pmke.md). The IK steps of 
 on the arm's state at the update tick, the path and the prediction, all known when the window is solved,
 so they can be played out first, on a copy of the IK step: where they miss the path, the window's
 prediction gives way to the previous one (or to none, the cost's metric step alone) where that one keeps
-it. It looks no further ahead than the window did, so PMKE stays online.
+it. It looks no further ahead than the window did, so PMKE stays online. Where the window keeps the path the
+run's own steps are the played ones, taken from the tracker's ``memo`` rather than solved twice.
 """
 
 from __future__ import annotations

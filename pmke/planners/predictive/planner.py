@@ -180,6 +180,8 @@ class Predictor:
         tracker, n_steps = self.player
         i, dt = round(t0 / self.cfg.dt), self.cfg.dt
         steps = self._played_steps(i)
+        if robot.free_base is None:  # the run's own steps from the same inputs are then the played ones, kept
+            tracker.memo = {}
 
         def keeps(s) -> bool:  # noqa: ANN001 - a spline, or None: no steering
             steering = None
