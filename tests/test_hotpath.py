@@ -32,19 +32,33 @@ def _panda_walk(steps: int = 2000) -> tuple[object, np.ndarray]:
 
 
 def test_the_cache_gives_every_steps_near_pairs_as_coal_does_with_fewer_calls(monkeypatch):
+    """The same pairs, distances and gradients at every step, to the bit, as asking coal for every pair; and
+    far fewer pairs asked: none where no pair can be near, only those that may be where few can."""
     robot, walk = _panda_walk()
     cm, below = robot.collision, 0.105
     plain = [near_gradients(robot, q, below) for q in walk]
-    calls = []
-    distances = cm.distances
-    monkeypatch.setattr(cm, "distances", lambda qpin: calls.append(1) or distances(qpin))
+    asked = []
+    distances, distances_of = cm.distances, cm.distances_of
+    monkeypatch.setattr(cm, "distances", lambda qpin: asked.append(len(cm)) or distances(qpin))
+    monkeypatch.setattr(cm, "distances_of", lambda qpin, rows: asked.append(len(rows)) or distances_of(qpin, rows))
     cache = NearCache()
     cached = [near_gradients(robot, q, below, cache) for q in walk]
-    for (d, A), (dc, Ac) in zip(plain, cached, strict=True):  # coal warm-starts from its last query: last bits
-        assert d.shape == dc.shape and np.allclose(d, dc, rtol=0, atol=1e-15) and np.allclose(A, Ac, atol=1e-12)
+    for (d, A), (dc, Ac) in zip(plain, cached, strict=True):
+        assert np.array_equal(d, dc) and np.array_equal(A, Ac)
     near_steps = sum(len(d) > 0 for d, _ in plain)
     assert 0 < near_steps < len(walk)  # the walk starts clear and ends near: both kinds of step are checked
-    assert near_steps <= len(calls) < len(walk)
+    assert near_steps <= len(asked) < len(walk)
+    assert sum(asked) < 0.5 * len(cm) * len(asked)  # fewer than half the pairs a query, on average
+    assert any(n < len(cm) for n in asked) and any(n == len(cm) for n in asked)
+
+
+def test_a_query_of_some_pairs_reads_the_full_querys_bits():
+    robot, walk = _panda_walk(50)
+    cm, rng = robot.collision, np.random.default_rng(8)
+    for q in walk:
+        qpin = robot.to_pin(q)
+        rows = np.flatnonzero(rng.random(len(cm)) < 0.3)
+        assert np.array_equal(cm.distances_of(qpin, rows), cm.distances(qpin)[rows])
 
 
 def test_the_bound_it_trusts_is_never_beaten_along_the_walk():

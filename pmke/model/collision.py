@@ -186,6 +186,12 @@ class CollisionModel:
         pin.computeDistances(self.pmodel, self.data, self.geom, self.gdata, qpin)
         return np.array([r.min_distance for r in self._results])
 
+    def distances_of(self, qpin: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """The signed distances of the pairs ``rows`` alone at ``qpin``, m: :meth:`distances`'s for those pairs, to
+        the bit (the same query a pair; coal starts each from the bodies, not from its last answer)."""
+        pin.updateGeometryPlacements(self.pmodel, self.data, self.geom, self.gdata, qpin)
+        return np.array([pin.computeDistance(self.geom, self.gdata, int(k)).min_distance for k in rows])
+
     def nearest(self, qpin: np.ndarray) -> Nearest | None:
         """The closest pair at ``qpin`` (None when there is no pair)."""
         d = self.distances(qpin)

@@ -14,6 +14,11 @@ from __future__ import annotations
 
 import numpy as np
 
+# a query of some pairs costs about 1 us a pair against 21 for all 44 of the Panda's: above this share of
+# the pairs, every pair is asked (and those distances bound the next queries)
+PARTIAL_SHARE = 0.5
+_NONE = np.zeros(0, int)
+
 
 class NearCache:
     """The distances (m) of every pair at the last model configuration they were computed at (one per tracking
@@ -33,6 +38,17 @@ class NearCache:
         lower = self.d_ref - cm.step_bound(self.q_ref, qpin)
         return not lower.size or bool(lower.min() >= below)  # the method: np.min's wrapper costs more here
 
+    def uncertain(self, cm, qpin: np.ndarray, below: float) -> np.ndarray | None:  # noqa: ANN001
+        """The pairs (indices, ascending) that may be nearer than ``below`` at ``qpin``: the others surely are not;
+        None where there is no last query to bound from, or where so many may be that a query of every pair
+        (which then becomes the last one) costs no more than theirs."""
+        if self.q_ref is None or len(self.q_ref) != len(qpin):
+            return None
+        if self.d_min - cm.worst_step_bound(self.q_ref, qpin) >= below:
+            return _NONE
+        rows = np.flatnonzero(self.d_ref - cm.step_bound(self.q_ref, qpin) < below)
+        return rows if len(rows) <= PARTIAL_SHARE * len(self.d_ref) else None
+
     def seen(self, qpin: np.ndarray, d: np.ndarray) -> None:
         self.q_ref, self.d_ref = qpin.copy(), d
         self.d_min = float(d.min()) if d.size else np.inf
@@ -46,14 +62,19 @@ def near_gradients(model, q: np.ndarray, below: float, cache: NearCache | None =
     cm = model.collision
     qpin = model.geometry_configuration(q)
     use = cache is not None and model.free_base is None
-    if use and cache.none_near(cm, qpin, below):
-        return np.zeros(0), np.zeros((0, model.nv))
-    d = cm.distances(qpin)
-    if use:
-        cache.seen(qpin, d)
-    near = np.flatnonzero(d < below)
+    rows = cache.uncertain(cm, qpin, below) if use else None
+    if rows is None:
+        d = cm.distances(qpin)
+        if use:
+            cache.seen(qpin, d)
+        near = np.flatnonzero(d < below)
+        d_near = d[near]
+    else:  # only the pairs that may be near are asked; the rest surely are not
+        d = cm.distances_of(qpin, rows) if rows.size else np.zeros(0)
+        near = rows[d < below]
+        d_near = d[d < below]
     if not near.size:
         return np.zeros(0), np.zeros((0, model.nv))
     A = cm.gradients(qpin, near)
     S = model.geometry_velocity_map(q)
-    return d[near], (A if S is None else A @ S)
+    return d_near, (A if S is None else A @ S)

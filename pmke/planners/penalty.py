@@ -145,9 +145,18 @@ class ClearancePenalty:
         return [self.model.geometry_configuration(q, b) for q, b in zip(Q[1:], self.bases(Q)[1:], strict=True)]
 
     def _distances(self, Q: np.ndarray, configurations: list[np.ndarray]) -> np.ndarray:
-        d = np.array([self.cm.distances(qpin) for qpin in configurations])
-        for c, qpin, di in zip(self._caches(Q) or (), configurations, d, strict=False):
-            c.seen(qpin, di)
+        """Every pair's distance at every sample (N, pairs), m, where it may be nearer than ``reach``; inf where
+        a sample's cache shows it surely is not (only the others are asked, :meth:`NearCache.uncertain`)."""
+        caches = self._caches(Q) if self.reach >= 0 else None
+        d = np.full((len(configurations), len(self.cm)), np.inf)
+        for i, qpin in enumerate(configurations):
+            rows = caches[i].uncertain(self.cm, qpin, self.reach) if caches else None
+            if rows is None:
+                d[i] = self.cm.distances(qpin)
+                if caches:
+                    caches[i].seen(qpin, d[i])
+            elif rows.size:
+                d[i, rows] = self.cm.distances_of(qpin, rows)
         return d
 
     def value(self, Q: np.ndarray) -> float:
