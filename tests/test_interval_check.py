@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pinocchio as pin
 import pytest
 
 import pmke
@@ -10,11 +11,12 @@ from pmke.evaluate.metrics import tracking_errors
 from pmke.evaluate.validate import TRACKING_TOL
 from pmke.online import Controller
 from pmke.planners import make_planner
+from pmke.planners.base import TrackingLoop
 from pmke.planners.predictive import lookahead, planner
 from pmke.planners.settings import PMKESettings
 from pmke.planners.tracker import Tracker
 
-from helpers import ARMS, PAPER
+from helpers import ARMS, PAPER, space_config
 
 # a random Panda path (benchmarks/random_panda_torque.py's seed 3, its 5th): under the torque cost the window at
 # t0 = 4.5 s steered the null space so fast that, within the acceleration limits, the path was missed by 18 mm
@@ -48,29 +50,68 @@ def test_the_played_steps_are_the_runs_own(i, steps):
     n = len(motion.t) - 1
     played = lookahead.played_error(tracker, cfg.robot, cfg.path, motion.q[i], motion.qd[i - 1:i], i, steps, n,
                                     cfg.dt, None)
-    assert played == np.max(tracking_errors(cfg.robot, motion)[i + 1:i + steps + 1])
+    assert played == (np.max(tracking_errors(cfg.robot, motion)[i + 1:i + steps + 1]), 0.0)
+
+
+@pytest.mark.parametrize("name", ["sim1_free", "sim2_free"])
+def test_on_a_free_base_the_played_steps_are_the_runs_own(name):
+    """On a free base the play starts from the run's own model at step i (its anchor and held centre of mass):
+    its errors are the run's, to the bit; a loop started afresh at q_i would hold another centre of mass."""
+    cfg = space_config(name, small=True)
+    tracker = make_planner("lsv", cfg.settings("lsv")).tracker(cfg.robot)
+    n = cfg.path.steps(cfg.dt)
+    x_ref = cfg.path.sample(np.arange(n + 1) * cfg.dt)[0]
+    loop = TrackingLoop(cfg.robot, np.asarray(cfg.q_init, float), cfg.dt, tracker, n)
+    i, steps = n // 2, n // 4
+    for k in range(i):
+        loop.step(x_ref[k + 1])
+    model, q_i, qd_prev = loop.model, loop.q[i].copy(), loop.qd[i - 1:i].copy()
+    played = lookahead.played_error(tracker, model, cfg.path, q_i, qd_prev, i, steps, n, cfg.dt, None)
+    for k in range(i, i + steps):
+        loop.step(x_ref[k + 1])
+    placement, _ = loop.model.kinematics(loop.q[i + steps])
+    x = np.vstack((loop.x[i + 1:i + steps], loop.model.task_vector(placement)))
+    assert played == (np.max(np.linalg.norm(x_ref[i + 1:i + steps + 1] - x, axis=1)), 0.0)
+    assert played[0] < lookahead.MISSED  # a loop started afresh at q_i: millimetres
+
+
+def test_a_pose_tasks_play_reads_the_orientation_too():
+    """On a pose task the play's orientation error is the verdict's (the angle of the rotation between them)."""
+    cfg = pmke.load_config(ARMS / "panda_pose_line.yaml")
+    motion = pmke.plan(cfg, "lsv").motion
+    tracker = make_planner("lsv", cfg.settings("lsv")).tracker(cfg.robot)
+    n, i = len(motion.t) - 1, 100
+    played = lookahead.played_error(tracker, cfg.robot, cfg.path, motion.q[i], motion.qd[i - 1:i], i, 50, n,
+                                    cfg.dt, None)
+    assert played[0] == np.max(tracking_errors(cfg.robot, motion)[i + 1:i + 51])
+    rel = [np.linalg.norm(pin.log3(pin.exp3(r).T @ pin.exp3(a)))
+           for r, a in zip(motion.x_ref[i + 1:i + 51, 3:], motion.x[i + 1:i + 51, 3:], strict=True)]
+    assert played[1] == max(rel)
+    assert not lookahead.misses(played) and lookahead.misses((0.0, 2e-6)) and lookahead.misses((2e-6, 0.0))
 
 
 @pytest.mark.parametrize("config", [PAPER / "sim1.yaml", ARMS / "panda_line.yaml"])
 def test_where_every_interval_keeps_the_path_the_check_changes_nothing(config, monkeypatch):
-    """The run's steps are the played ones (taken from the play, not computed again): the motion is the one
-    planned without the check, to the bit, and no step of the run was solved twice."""
+    """Every interval is played out (its steps, all of the run's), and the run takes its steps from the plays,
+    solving none again: the motion is the one planned without the check, to the bit."""
     cfg = pmke.load_config(config)
-    solved = []
-    real = Tracker._step
-    monkeypatch.setattr(Tracker, "_step", lambda self, *a: solved.append(1) or real(self, *a))
+    solved, played = [], []
+    real_step, real_play = Tracker._step, planner.played_error
+    monkeypatch.setattr(Tracker, "_step", lambda self, *a: solved.append(self.records) or real_step(self, *a))
+    monkeypatch.setattr(planner, "played_error", lambda *a: played.append(a[6]) or real_play(*a))
     on = make_planner("pmke", PMKESettings(dt=cfg.dt, interval_check=True)).plan(cfg.robot, cfg.path, cfg.q_init)
-    played = len(solved)
     off = make_planner("pmke", PMKESettings(dt=cfg.dt, interval_check=False)).plan(cfg.robot, cfg.path, cfg.q_init)
+    n = len(on.t) - 1
     assert "rejected_updates" not in on.diagnostics
     assert np.array_equal(on.q, off.q)
-    assert played == len(solved) - played == len(on.t) - 1  # the plays' steps; the run took them all from there
+    assert sum(played) == n  # the plays cover the run
+    assert solved[:n] == [True] * n and solved[n:] == [False] * n  # the run solved nothing the plays had
 
 
 def test_windows_whose_intervals_all_miss_leave_the_inertia_weighted_step(monkeypatch):
     """Played out, every steered interval misses and the unsteered one keeps the path (a stub): PMKE then steers
     nowhere, and its motion is WPINV's, to the bit (the improved method steers in the inertia metric)."""
-    monkeypatch.setattr(planner, "played_error", lambda *a: 0.0 if a[-1] is None else 1.0)
+    monkeypatch.setattr(planner, "played_error", lambda *a: (0.0, 0.0) if a[-1] is None else (1.0, 0.0))
     cfg = pmke.load_config(PAPER / "sim1.yaml")
     settings = PMKESettings(dt=cfg.dt, interval_check=True)
     motion = make_planner("pmke", settings).plan(cfg.robot, cfg.path, cfg.q_init)
@@ -87,7 +128,7 @@ def test_a_window_whose_interval_misses_gives_way_to_the_previous_prediction(mon
 
     def played(*args):  # the first window's play keeps the path; later, the new one's misses, the previous keeps it
         calls.append(args[5])
-        return 0.0 if len(calls) == 1 or len(calls) % 2 == 1 else 1.0
+        return (0.0 if len(calls) == 1 or len(calls) % 2 == 1 else 1.0), 0.0
 
     monkeypatch.setattr(planner, "played_error", played)
     cfg = pmke.load_config(PAPER / "sim1.yaml")
@@ -128,5 +169,5 @@ def test_the_panda_line_stays_on_the_path_with_the_check_and_not_without():
         for _ in range(ctrl.n_steps):
             ctrl.step()
         streamed = ctrl.motion()
-    np.testing.assert_allclose(streamed.q, on.motion.q, atol=1e-9, rtol=0)
+    assert np.array_equal(streamed.q, on.motion.q)
     assert streamed.diagnostics["rejected_updates"] == on.motion.diagnostics["rejected_updates"]

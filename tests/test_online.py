@@ -116,6 +116,23 @@ def test_samples_pushed_late_or_in_bursts_degrade_gracefully():
     assert np.all(motion.q >= cfg.robot.lower - 1e-9) and np.all(motion.q <= cfg.robot.upper + 1e-9)
 
 
+@pytest.mark.parametrize("background", [False, "thread"])
+def test_samples_that_lead_by_less_than_a_prediction_step_leave_every_window_cut_and_no_crash(background):
+    """Each sample pushed 0.3 s before its tick, dT 1 s: no window has a sample ahead of its start, so none is
+    solved (each counted short) and the arm steps as the inertia-weighted step does, to the bit."""
+    cfg, t, x = _path(PAPER / "sim1.yaml")
+    with Controller(cfg, "pmke", background=background) as ctrl:
+        k = 0
+        while not ctrl.done:
+            while k < len(t) and t[k] <= ctrl.loop.i * cfg.dt + 0.3 + 1e-9:
+                ctrl.push(t[k], x[k])
+                k += 1
+            ctrl.step()
+        motion = ctrl.motion()
+    assert motion.diagnostics["short_windows"] == 20 and motion.diagnostics["updates"] == 0
+    assert np.array_equal(motion.q, pmke.plan(cfg, "wpinv").motion.q)
+
+
 BAD = {
     "a NaN": (0.5, [np.nan, 0.1], "finite numbers"),
     "time going backwards": (0.0, [0.5, 0.1], "not after"),

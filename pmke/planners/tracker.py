@@ -117,8 +117,10 @@ class Tracker:
                  steering_brake: float | None = None) -> None:
         self.robot, self.threshold, self.corrections, self.metric = robot, singular_threshold, corrections, metric
         self.tol = 1e-11
-        # steps already taken from the same inputs (PMKE's interval_check plays an interval out first): their results
+        # steps already taken from the same inputs (PMKE's interval_check plays an interval out first): their results,
+        # recorded by the play's copy of this step (``records``) and read by the run
         self.memo: dict | None = None
+        self.records = False
         self.lower, self.upper = robot.lower, robot.upper
         self.max_step = robot.velocity_limit * dt if dt else np.full(robot.nv, np.inf)
         self.max_change = robot.acceleration_limit * dt**2 if dt else np.full(robot.nv, np.inf)
@@ -350,9 +352,10 @@ class Tracker:
         if self.memo is not None:  # the step is a function of these inputs alone (on a fixed base)
             key = (q.tobytes(), x_next.tobytes(), None if dq0 is None else dq0.tobytes(),
                    None if dq_prev is None else dq_prev.tobytes(), steps_left)
-            if (done := self.memo.get(key)) is not None:
-                return done
-            self.memo[key] = done = self._step(q, x_next, dq0, dq_prev, steps_left)
+            if (done := self.memo.get(key)) is None:
+                done = self._step(q, x_next, dq0, dq_prev, steps_left)
+                if self.records:
+                    self.memo[key] = done
             return done
         return self._step(q, x_next, dq0, dq_prev, steps_left)
 

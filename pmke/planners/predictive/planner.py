@@ -40,7 +40,7 @@ from pmke.model.interface import ArmModel, project
 from pmke.paths.curves import TimedPath
 from pmke.planners.base import Planner, run_tracking
 from pmke.planners.motion import Motion
-from pmke.planners.predictive.lookahead import MISSED, played_error
+from pmke.planners.predictive.lookahead import misses, played_error
 from pmke.planners.predictive.spline import fit_prediction_spline
 from pmke.planners.predictive.window import WindowProblem
 from pmke.planners.predictive.windowsolve import solve_window
@@ -142,6 +142,8 @@ class Predictor:
         v0 = qd_hist[-1] if len(qd_hist) else np.zeros(robot.nv)
         a0 = (qd_hist[-1] - qd_hist[-2]) / cfg.dt if len(qd_hist) > 1 else np.zeros(robot.nv)
         times = self._window_times(t0)
+        if len(times) < 2:  # a stream's window cut at its start: no sample ahead to aim at, the spline goes on
+            return
         targets = self.path.sample(times[1:])[0]
         problem = WindowProblem(robot, q, targets, np.diff(times), cfg.cost, v0, a0, cfg.torque_window,
                                 cfg.limit_margin)
@@ -179,7 +181,7 @@ class Predictor:
         interval (the cost's metric step alone, ``coast_to``) where that keeps it; else the new one."""
         tracker, n_steps = self.player
         i, dt = round(t0 / self.cfg.dt), self.cfg.dt
-        steps = self._played_steps(i)
+        steps = min(self._played_steps(i, n_steps), round((spline.x[-1] - t0) / dt))  # no further than the window
         if robot.free_base is None:  # the run's own steps from the same inputs are then the played ones, kept
             tracker.memo = {}
 
@@ -188,7 +190,8 @@ class Predictor:
             if s is not None:
                 pred = s(np.minimum((i + 1 + np.arange(steps)) * dt, s.x[-1]))
                 steering = lambda k, _q: pred[k - i]  # noqa: E731
-            return played_error(tracker, robot, self.path, q, qd_hist[-1:], i, steps, n_steps, dt, steering) <= MISSED
+            return not misses(played_error(tracker, robot, self.path, q, qd_hist[-1:], i, steps, n_steps, dt,
+                                           steering))
 
         if keeps(spline):
             return spline
@@ -199,12 +202,10 @@ class Predictor:
             self.rejected, self.coasted, self.coast_to = self.rejected + 1, self.coasted + 1, i + steps
         return spline
 
-    def _played_steps(self, i: int) -> int:
-        """The IK steps from step i to the next update (the end, after the last)."""
-        j = i + self.every
-        while j * self.cfg.dt <= self.path.duration + 1e-9 and not self.updates_at(j):
-            j += self.every
-        return j - i
+    def _played_steps(self, i: int, n_steps: int) -> int:
+        """The IK steps from step i to the next update once a window is installed at i (the end, after the
+        last)."""
+        return self.every if (i + self.every) * self.cfg.dt <= self.last_start + 1e-9 else n_steps - i
 
     @staticmethod
     def _accepted(problem: WindowProblem, res) -> bool:  # noqa: ANN001
