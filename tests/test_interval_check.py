@@ -90,11 +90,11 @@ def test_a_pose_tasks_play_reads_the_orientation_too():
     assert not lookahead.misses(played) and lookahead.misses((0.0, 2e-6)) and lookahead.misses((2e-6, 0.0))
 
 
-@pytest.mark.parametrize("config", [PAPER / "sim1.yaml", ARMS / "panda_line.yaml"])
+@pytest.mark.parametrize("config", [PAPER / "sim1.yaml", ARMS / "panda_line.yaml", "sim2_free small"])
 def test_where_every_interval_keeps_the_path_the_check_changes_nothing(config, monkeypatch):
     """Every interval is played out (its steps, all of the run's), and the run takes its steps from the plays,
-    solving none again: the motion is the one planned without the check, to the bit."""
-    cfg = pmke.load_config(config)
+    solving none again, on a free base too: the motion is the one planned without the check, to the bit."""
+    cfg = space_config("sim2_free", small=True) if config == "sim2_free small" else pmke.load_config(config)
     solved, played = [], []
     real_step, real_play = Tracker._step, planner.played_error
     monkeypatch.setattr(Tracker, "_step", lambda self, *a: solved.append(self.records) or real_step(self, *a))

@@ -129,8 +129,6 @@ class Controller:
             self.predictor = StreamPredictor(settings, robot, self.path)
         secondary = self.predictor.secondary if self.predictor else None
         self.loop = TrackingLoop(robot, q0, self.dt, self.planner.tracker(robot), self.n_steps, secondary)
-        if self.predictor is not None:
-            self.predictor.play_with(self.loop.tracker, self.n_steps)
         lo, hi = self.loop.tracker.lower, self.loop.tracker.upper
         # np.isclose(q, limit, atol=1e-9) without its per-call cost; an infinite limit is never near
         self._lo, self._hi, self._lo_tol, self._hi_tol = lo, hi, _near(lo), _near(hi)
@@ -144,6 +142,8 @@ class Controller:
                 else ThreadWorker
             self.predictor.owner = self
             self._worker = kind(self, _ahead(lookahead, self.dt, self.predictor.every))
+        if self.predictor is not None:  # the tick plays intervals out itself only without a worker
+            self.predictor.play_with(self.loop.tracker, self.n_steps, memo=self._worker is None)
 
     # ---- the tick -------------------------------------------------------
     def push(self, t: float, x: np.ndarray, quat: np.ndarray | None = None) -> None:

@@ -349,15 +349,20 @@ class Tracker:
         ``dq_prev``: the previous step (zeros at the start: the arm starts from rest);
         ``steps_left``: steps to the end of the run, this one included (the arm ends at rest).
         """
-        if self.memo is not None:  # the step is a function of these inputs alone (on a fixed base)
+        if self.memo is not None:  # the step is a function of these inputs alone (and of a free base's anchor)
             key = (q.tobytes(), x_next.tobytes(), None if dq0 is None else dq0.tobytes(),
-                   None if dq_prev is None else dq_prev.tobytes(), steps_left)
+                   None if dq_prev is None else dq_prev.tobytes(), steps_left, self._anchor())
             if (done := self.memo.get(key)) is None:
                 done = self._step(q, x_next, dq0, dq_prev, steps_left)
                 if self.records:
                     self.memo[key] = done
             return done
         return self._step(q, x_next, dq0, dq_prev, steps_left)
+
+    def _anchor(self) -> bytes | None:
+        """A free base's anchor (its joints and base pose where this step's model is linearised), as bytes."""
+        robot = self.robot
+        return None if robot.free_base is None else robot.q_anchor.tobytes() + robot.b_anchor.tobytes()
 
     def _step(self, q: np.ndarray, x_next: np.ndarray, dq0: np.ndarray | None, dq_prev: np.ndarray | None,
               steps_left: int | None) -> StepResult:

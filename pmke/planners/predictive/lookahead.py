@@ -7,8 +7,7 @@ on the arm's state at the update tick, the path and the prediction, all known wh
 so they can be played out first, on a copy of the IK step: where they miss the path, the window's
 prediction gives way to the previous one (or to none, the cost's metric step alone) where that one keeps
 it. It plays no further than the window's end, so PMKE stays online. Where the window keeps the path the
-run's own steps are the played ones, taken from the tracker's ``memo`` rather than solved twice (on a fixed
-base: a free base's step also depends on its anchor, so there the play is extra work).
+run's own steps are the played ones, taken from the tracker's ``memo`` rather than solved twice.
 """
 
 from __future__ import annotations

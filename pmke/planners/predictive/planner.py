@@ -110,10 +110,13 @@ class Predictor:
         self.player: tuple[Tracker, int] | None = None  # the IK step and the run's steps, for interval_check
         self.coast_to = -1  # no steering before this step (interval_check)
 
-    def play_with(self, tracker: Tracker, n_steps: int) -> None:
+    def play_with(self, tracker: Tracker, n_steps: int, memo: bool = True) -> None:
         """The run's IK step and its number of steps: with ``interval_check`` each window's interval is played
-        out on a copy of this step before the window is installed (:mod:`~pmke.planners.predictive.lookahead`)."""
+        out on a copy of this step before the window is installed (:mod:`~pmke.planners.predictive.lookahead`);
+        ``memo``: the run's steps are then taken from the play (one dict, which the step's copies share)."""
         self.player = (tracker, n_steps) if self.cfg.interval_check else None
+        if self.player is not None and memo:
+            tracker.memo = {}
 
     def updates_at(self, i: int) -> bool:
         """Whether a window installs at step i: an update tick up to the last start (and any update tick while
@@ -182,8 +185,8 @@ class Predictor:
         tracker, n_steps = self.player
         i, dt = round(t0 / self.cfg.dt), self.cfg.dt
         steps = min(self._played_steps(i, n_steps), round((spline.x[-1] - t0) / dt))  # no further than the window
-        if robot.free_base is None:  # the run's own steps from the same inputs are then the played ones, kept
-            tracker.memo = {}
+        if tracker.memo is not None:  # the last interval's steps: not asked again
+            tracker.memo.clear()
 
         def keeps(s) -> bool:  # noqa: ANN001 - a spline, or None: no steering
             steering = None
