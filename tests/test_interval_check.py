@@ -171,3 +171,59 @@ def test_the_panda_line_stays_on_the_path_with_the_check_and_not_without():
         streamed = ctrl.motion()
     assert np.array_equal(streamed.q, on.motion.q)
     assert streamed.diagnostics["rejected_updates"] == on.motion.diagnostics["rejected_updates"]
+
+
+@pytest.mark.parametrize("background", [False, "thread"])
+def test_a_torque_stream_plays_its_intervals_out_as_batch_planning_does(background):
+    """Under a cost of the torques (the check on by default) the stream's motion is the plan's, to the bit:
+    without a worker the tick plays each interval and takes its steps from the play; with one, the worker plays."""
+    cfg = pmke.load_config("configs/costs/sim1_torque.yaml")
+    batch = pmke.plan(cfg, "pmke").motion
+    t = np.arange(cfg.path.steps(cfg.dt) + 1) * cfg.dt
+    with Controller(cfg, "pmke", background=background) as ctrl:
+        for ti, xi in zip(t, cfg.path.sample(t)[0], strict=True):
+            ctrl.push(ti, xi)
+        while not ctrl.done:
+            ctrl.step()
+        streamed = ctrl.motion()
+        memo = ctrl.loop.tracker.memo
+    assert cfg.settings("pmke").interval_check
+    assert np.array_equal(streamed.q, batch.q)
+    assert (memo is None) == bool(background)  # the tick keeps a memo only where it plays itself
+
+
+def test_a_free_bases_memo_tells_its_anchors_apart():
+    """The same step inputs on the same arm anchored elsewhere are another step: the memo keeps both apart."""
+    cfg = space_config("sim2_free", small=True)
+    n = cfg.path.steps(cfg.dt)
+    x_ref = cfg.path.sample(np.arange(n + 1) * cfg.dt)[0]
+    tracker = make_planner("lsv", cfg.settings("lsv")).tracker(cfg.robot)
+    loop = TrackingLoop(cfg.robot, np.asarray(cfg.q_init, float), cfg.dt, tracker, n)
+    for k in range(n // 2):
+        loop.step(x_ref[k + 1])
+    start, later = TrackingLoop(cfg.robot, np.asarray(cfg.q_init, float), cfg.dt, tracker, n).tracker, loop.tracker
+    q, x_next, dq_prev = loop.q[n // 2], x_ref[n // 2 + 1], loop.qd[n // 2 - 1] * cfg.dt
+    fresh = [tr.step(q, x_next, None, dq_prev, n - n // 2).q for tr in (start, later)]
+    assert not np.array_equal(*fresh)  # the anchor matters
+    start.memo = later.memo = {}
+    start.records = later.records = True
+    kept = [tr.step(q, x_next, None, dq_prev, n - n // 2).q for tr in (start, later)]
+    assert np.array_equal(kept[0], fresh[0]) and np.array_equal(kept[1], fresh[1])
+
+
+def test_each_play_starts_from_an_empty_memo(monkeypatch):
+    """The memo holds one window's plays at most: it is emptied before each window's first play."""
+    cfg = pmke.load_config("configs/costs/sim1_torque.yaml")
+    at_first_play, last_i = [], [None]
+    real_play = planner.played_error
+
+    def play(*a):
+        if a[5] != last_i[0]:
+            at_first_play.append(len(a[0].memo))
+            last_i[0] = a[5]
+        return real_play(*a)
+
+    monkeypatch.setattr(planner, "played_error", play)
+    pmke.plan(cfg, "pmke")
+    assert len(at_first_play) == 20 and set(at_first_play) == {0}
+
