@@ -17,6 +17,7 @@ inf fails, which no checked motion reaches).
 from __future__ import annotations
 
 import numpy as np
+from scipy.linalg import get_lapack_funcs
 
 try:  # numpy's own gufuncs (numpy >= 1.8 keeps them in numpy.linalg._umath_linalg)
     from numpy.linalg import _umath_linalg as _lapack
@@ -88,4 +89,20 @@ def solve_vector(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     x = _SOLVE1(a, b, signature="dd->d")
     if x.size and x[-1] != x[-1]:
         return np.linalg.solve(a, b)
+    return x
+
+
+_TRTRS = get_lapack_funcs(("trtrs",), (np.zeros((1, 1)),))[0]
+
+
+def solve_triangular(a: np.ndarray, b: np.ndarray, lower: bool) -> np.ndarray:
+    """``scipy.linalg.solve_triangular(a, b, lower=lower)`` without its input checks, which cost more than the
+    solve on the IK step's small systems: the same LAPACK call (``trtrs``, on ``a`` or its transpose as scipy
+    chooses), so the same bits."""
+    if a.flags.f_contiguous:
+        x, info = _TRTRS(a, b, lower=lower)
+    else:
+        x, info = _TRTRS(a.T, b, lower=not lower, trans=1)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"singular triangular factor (trtrs info {info})")
     return x

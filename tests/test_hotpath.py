@@ -11,10 +11,10 @@ import pytest
 from scipy.linalg import solve_triangular
 
 import pmke
+from pmke.linalg import solve_triangular as fast_triangular
 from pmke.model.collision import CollisionSettings, Obstacle, collision_model
 from pmke.model.near import NearCache, near_gradients
 from pmke.planners.penalty import ClearancePenalty
-from pmke.planners.tracker import _triangular
 
 from helpers import ARMS, PAPER
 
@@ -100,10 +100,10 @@ def test_the_triangular_solve_is_scipys_to_the_bit(n, m):
     W = rng.normal(size=(n, n))
     L = np.linalg.cholesky(W @ W.T + n * np.eye(n))
     J, u = rng.normal(size=(m, n)), rng.normal(size=n)
-    assert np.array_equal(_triangular(L, J.T, lower=True), solve_triangular(L, J.T, lower=True))
-    assert np.array_equal(_triangular(L.T, u, lower=False), solve_triangular(L.T, u, lower=False))
+    assert np.array_equal(fast_triangular(L, J.T, lower=True), solve_triangular(L, J.T, lower=True))
+    assert np.array_equal(fast_triangular(L.T, u, lower=False), solve_triangular(L.T, u, lower=False))
     with pytest.raises(np.linalg.LinAlgError):
-        _triangular(np.zeros((n, n)), u, lower=True)
+        fast_triangular(np.zeros((n, n)), u, lower=True)
 
 
 _INERTIAL = '<inertial><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial>'

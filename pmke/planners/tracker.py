@@ -74,9 +74,8 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.linalg import get_lapack_funcs
 
-from pmke.linalg import cholesky_lower, singular_values, solve_vector, thin_svd
+from pmke.linalg import cholesky_lower, singular_values, solve_triangular, solve_vector, thin_svd
 from pmke.model.collision import avoided
 from pmke.model.inertia_bound import mass_diagonal_bound
 from pmke.model.interface import ArmModel
@@ -262,12 +261,12 @@ class Tracker:
         if self._factor[0] is not W:  # a step's solve and its correction share W(q): one factorisation
             self._factor = (W, cholesky_lower(unit_scaled(W)))
         L = self._factor[1]
-        Jt = _triangular(L, J.T, lower=True).T  # J L^-T
+        Jt = solve_triangular(L, J.T, lower=True).T  # J L^-T
         u0 = None if d0 is None else L.T @ d0
         if damped is None:  # decided on J itself, as for the Euclidean step
             damped = singular_values(J)[-1] < self.threshold
         u, _, damped = self._least(Jt, e, u0, damped)
-        return _triangular(L.T, u, lower=False), None, damped
+        return solve_triangular(L.T, u, lower=False), None, damped
 
     def solve(self, J: np.ndarray, e: np.ndarray, dq0: np.ndarray | None,
               lo: np.ndarray, hi: np.ndarray, W: np.ndarray | None = None) -> tuple[np.ndarray, float, bool]:
@@ -388,19 +387,3 @@ class Tracker:
                 break
             dq = dq + self.solve(J, e, None, lo - dq, hi - dq, W)[0]
         return StepResult(robot.integrate(q, dq), x, smin, damped)
-
-
-_TRTRS = get_lapack_funcs(("trtrs",), (np.zeros((1, 1)),))[0]
-
-
-def _triangular(a: np.ndarray, b: np.ndarray, lower: bool) -> np.ndarray:
-    """``scipy.linalg.solve_triangular(a, b, lower=lower)`` without its input checks, which cost more than the
-    solve on the IK step's small systems: the same LAPACK call (``trtrs``, on ``a`` or its transpose as scipy
-    chooses), so the same bits."""
-    if a.flags.f_contiguous:
-        x, info = _TRTRS(a, b, lower=lower)
-    else:
-        x, info = _TRTRS(a.T, b, lower=not lower, trans=1)
-    if info != 0:
-        raise np.linalg.LinAlgError(f"singular triangular factor (trtrs info {info})")
-    return x
