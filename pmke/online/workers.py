@@ -59,9 +59,9 @@ class StreamPredictor(Predictor):
             self.short += 1
         return inside
 
-    def _played_steps(self, i: int, n_steps: int) -> int:  # those whose targets are pushed
+    def _played_steps(self, i: int, n_steps: int, end: float) -> int:  # those whose targets are pushed
         pushed = int(np.floor((self.path.until + SNAP) / self.cfg.dt)) - i
-        return max(0, min(super()._played_steps(i, n_steps), pushed))
+        return max(0, min(super()._played_steps(i, n_steps, end), pushed))
 
     def _update(self, t0: float, q: np.ndarray, qd_hist: np.ndarray, robot) -> None:  # noqa: ANN001
         if self.path.until <= t0 + SNAP:  # no sample ahead to aim at: the spline goes on
@@ -153,8 +153,8 @@ class _Worker:
             return  # not yet: a window launched with part of its samples would be cut short for nothing
         if self.dead or self.in_flight >= BACKLOG:
             return  # the worker is behind: this window will be late; the tick must never wait to hand it over
-        steps = min(pred._played_steps(i, owner.n_steps), round((window[-1] - i * dt) / dt)) if pred.player else 0
-        played = np.arange(i + 1, i + 1 + steps) * dt
+        played = np.arange(i + 1, i + 1 + pred._played_steps(i, owner.n_steps, window[-1])) * dt if pred.player \
+            else np.zeros(0)
         ts, xs = path.reads(np.concatenate([np.arange(j + 1, i + 1) * dt, window, played]))
         anchor = (loop.model.q_anchor, loop.model.b_anchor) if loop.floating else None
         job = Job(i, j, loop.q[j].copy(), loop.qd[max(0, j - TAIL):j].copy(), anchor, ts, xs, pred.spline,

@@ -162,7 +162,7 @@ class Predictor:
         if not accepted and self.spline is not None:
             # the previous prediction led the optimiser where it could not go on (under a cost of the torques,
             # a joint held on its limit): the start a first window has, the path followed from here, has a go
-            again = self._solve(problem, self._projected(robot, q, targets))
+            again = self._solve(problem, self._warm_start(robot, q, times[1:], targets, from_prediction=False))
             if self._accepted(problem, again):
                 res, accepted = again, True
                 self.restarted += 1
@@ -184,7 +184,7 @@ class Predictor:
         interval (the cost's metric step alone, ``coast_to``) where that keeps it; else the new one."""
         tracker, n_steps = self.player
         i, dt = round(t0 / self.cfg.dt), self.cfg.dt
-        steps = min(self._played_steps(i, n_steps), round((spline.x[-1] - t0) / dt))  # no further than the window
+        steps = self._played_steps(i, n_steps, spline.x[-1])
         if tracker.memo is not None:  # the last interval's steps: not asked again
             tracker.memo.clear()
 
@@ -205,10 +205,12 @@ class Predictor:
             self.rejected, self.coasted, self.coast_to = self.rejected + 1, self.coasted + 1, i + steps
         return spline
 
-    def _played_steps(self, i: int, n_steps: int) -> int:
-        """The IK steps from step i to the next update once a window is installed at i (the end, after the
-        last)."""
-        return self.every if (i + self.every) * self.cfg.dt <= self.last_start + 1e-9 else n_steps - i
+    def _played_steps(self, i: int, n_steps: int, end: float) -> int:
+        """The IK steps from step i to the next update once a window ending at ``end`` (s) is installed at i (the
+        run's end, after the last update), and no further than the window: what is played out reads no more
+        of the path than the window did."""
+        to_next = self.every if (i + self.every) * self.cfg.dt <= self.last_start + 1e-9 else n_steps - i
+        return min(to_next, round(end / self.cfg.dt) - i)
 
     @staticmethod
     def _accepted(problem: WindowProblem, res) -> bool:  # noqa: ANN001
@@ -248,29 +250,22 @@ class Predictor:
         return minimize(problem.objective, np.clip(z0, lo, hi), jac=True, method="SLSQP", bounds=Bounds(lo, hi),
                         constraints=cons, options=options)
 
-    def _warm_start(self, robot: ArmModel, q: np.ndarray, times: np.ndarray, targets: np.ndarray) -> np.ndarray:
-        """Previous prediction at the new sample times; past its end (and at the first window),
-        each sample is the one before projected onto the path, so a start never jumps branch.
+    def _warm_start(self, robot: ArmModel, q: np.ndarray, times: np.ndarray, targets: np.ndarray,
+                    from_prediction: bool = True) -> np.ndarray:
+        """Previous prediction at the new sample times; past its end (and at the first window, or with
+        ``from_prediction`` False: a failed window's second start), each sample is the one before projected
+        onto the path, so a start never jumps branch.
 
         The previous prediction is near the path already and is not projected: the
         solvers restore the constraints themselves.
         """
-        end = self.spline.x[-1] if self.spline is not None else -np.inf
+        end = self.spline.x[-1] if from_prediction and self.spline is not None else -np.inf
         guesses, prev = [], q
         for t, x in zip(times, targets, strict=True):
             if t <= end + 1e-9:
                 prev = self.spline(t)
             else:
                 prev = project(robot, prev, x, iters=10, tol=1e-10)[0]
-            guesses.append(prev)
-        return np.concatenate(guesses)
-
-    @staticmethod
-    def _projected(robot: ArmModel, q: np.ndarray, targets: np.ndarray) -> np.ndarray:
-        """The first window's start: each sample the one before projected onto the path, from ``q``."""
-        guesses, prev = [], q
-        for x in targets:
-            prev = project(robot, prev, x, iters=10, tol=1e-10)[0]
             guesses.append(prev)
         return np.concatenate(guesses)
 
