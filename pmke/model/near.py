@@ -4,10 +4,10 @@ step's dampers (:mod:`pmke.planners.dampers`) and of the windows' clearance pena
 A tracking loop asks at every IK step, and mostly nothing is near. :class:`NearCache` keeps the distances
 last computed, at ``q_ref``; by :meth:`pmke.model.collision.CollisionModel.step_bound` no pair's distance can
 have fallen by more than ``B(q_ref, q)`` on the way to ``q`` (m), so where ``d_ref - B(q_ref, q)`` keeps every
-pair at or beyond the distance asked about, nothing is near and coal is not called: the same pairs for less
-(a distance depends on the configuration alone, :class:`pmke.model.collision.CollisionModel`, so a skipped
-query changes no later answer). One bound for all pairs, ``d_min - max_pairs B``, is tried first: one dot
-product where the per-pair bound takes several calls.
+pair at or beyond the distance asked about, nothing is near and coal is not called, and where it leaves a few
+pairs open only those are asked: the same pairs for less (a distance depends on the configuration alone,
+:class:`pmke.model.collision.CollisionModel`, so a skipped query changes no later answer). One bound for all
+pairs, ``d_min - max_pairs B``, is tried first: one dot product where the per-pair bound takes several calls.
 """
 
 from __future__ import annotations
@@ -28,15 +28,6 @@ class NearCache:
         self.q_ref: np.ndarray | None = None
         self.d_ref = np.zeros(0)
         self.d_min = np.inf  # the nearest pair's distance at q_ref
-
-    def none_near(self, cm, qpin: np.ndarray, below: float) -> bool:  # noqa: ANN001 - a CollisionModel
-        """Whether every pair is surely at least ``below`` away at ``qpin``."""
-        if self.q_ref is None or len(self.q_ref) != len(qpin):
-            return False
-        if self.d_min - cm.worst_step_bound(self.q_ref, qpin) >= below:  # surely, by one bound for all pairs
-            return True
-        lower = self.d_ref - cm.step_bound(self.q_ref, qpin)
-        return not lower.size or bool(lower.min() >= below)  # the method: np.min's wrapper costs more here
 
     def uncertain(self, cm, qpin: np.ndarray, below: float) -> np.ndarray | None:  # noqa: ANN001
         """The pairs (indices, ascending) that may be nearer than ``below`` at ``qpin``: the others surely are not;
@@ -71,8 +62,8 @@ def near_gradients(model, q: np.ndarray, below: float, cache: NearCache | None =
         d_near = d[near]
     else:  # only the pairs that may be near are asked; the rest surely are not
         d = cm.distances_of(qpin, rows) if rows.size else np.zeros(0)
-        near = rows[d < below]
-        d_near = d[d < below]
+        close = d < below
+        near, d_near = rows[close], d[close]
     if not near.size:
         return np.zeros(0), np.zeros((0, model.nv))
     A = cm.gradients(qpin, near)

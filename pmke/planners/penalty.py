@@ -133,21 +133,15 @@ class ClearancePenalty:
             self._near[points] = [NearCache() for _ in Q[1:]]
         return self._near[points]
 
-    def _none_near(self, Q: np.ndarray, configurations: list[np.ndarray]) -> bool:
-        """Whether no sample can have a pair nearer than ``reach`` (then the penalty and its terms are 0)."""
-        caches = self._caches(Q)
-        return caches is not None and all(c.none_near(self.cm, qpin, self.reach)
-                                          for c, qpin in zip(caches, configurations, strict=True))
-
     def _configurations(self, Q: np.ndarray) -> list[np.ndarray]:
         if self.bases is None:
             return [self.model.geometry_configuration(q) for q in Q[1:]]
         return [self.model.geometry_configuration(q, b) for q, b in zip(Q[1:], self.bases(Q)[1:], strict=True)]
 
-    def _distances(self, Q: np.ndarray, configurations: list[np.ndarray]) -> np.ndarray:
-        """Every pair's distance at every sample (N, pairs), m, where it may be nearer than ``reach``; inf where
-        a sample's cache shows it surely is not (only the others are asked, :meth:`NearCache.uncertain`)."""
-        caches = self._caches(Q) if self.reach >= 0 else None
+    def _distances(self, Q: np.ndarray, configurations: list[np.ndarray], partial: bool = True) -> np.ndarray:
+        """Every pair's distance at every sample (N, pairs), m; with ``partial``, inf where a sample's cache shows
+        a pair is surely no nearer than ``reach`` (only the others are asked, :meth:`NearCache.uncertain`)."""
+        caches = self._caches(Q) if partial else None
         d = np.full((len(configurations), len(self.cm)), np.inf)
         for i, qpin in enumerate(configurations):
             rows = caches[i].uncertain(self.cm, qpin, self.reach) if caches else None
@@ -160,20 +154,15 @@ class ClearancePenalty:
         return d
 
     def value(self, Q: np.ndarray) -> float:
-        configurations = self._configurations(Q)
-        if self._none_near(Q, configurations):
-            return 0.0
-        short = np.maximum(self.reach - self._distances(Q, configurations), 0.0)
+        short = np.maximum(self.reach - self._distances(Q, self._configurations(Q)), 0.0)  # 0 where surely clear
         return 0.5 * self.weight * float(np.sum(short**2))
 
     def violation(self, Q: np.ndarray) -> float:
         """The deepest penetration at a sample, m (0 where nothing touches)."""
         if len(Q) < 2:
             return 0.0
-        configurations = self._configurations(Q)
-        if self.reach >= 0 and self._none_near(Q, configurations):
-            return 0.0
-        return float(max(0.0, -np.min(self._distances(Q, configurations))))
+        # a pair surely no nearer than reach >= 0 does not touch; below 0 every pair is asked
+        return float(max(0.0, -np.min(self._distances(Q, self._configurations(Q), partial=self.reach >= 0))))
 
     def add_terms(self, Q: np.ndarray, g: np.ndarray, Hd: np.ndarray, points: str = "samples") -> float:
         """Add the penalty's gradient and Gauss-Newton diagonal blocks for samples 1..N in place; returns its

@@ -283,7 +283,6 @@ class _Run:
             res = fine.polish(Q0, cfg.polish_iterations, self.deadline, lambda s: self.say(f"full grid: {s}"), tol=1e-8)
             self.say(f"full grid, start {name}: {res.energy:.4e} {self.cost.unit} ({res.message})", force=True)
             results.append(((fine.violation(res.Q) > 1e-9, res.energy), name, res))
-        timed_out = any("time limit" in n for n in self.notes)
         trouble = []
         if results:
             (bad, _), name, res = min(results, key=lambda r: r[0])
@@ -297,6 +296,7 @@ class _Run:
                 self.notes.append(f"every polished motion broke a limit or touched something; the motion is "
                                   f"start {name}'s, unpolished")
         else:
+            timed_out = any("time limit" in n for n in self.notes)
             name, Q = self._fallback(timed_out)
             extra = {"message": "no start could be polished on the full grid"}
             if not timed_out:
