@@ -136,6 +136,7 @@ class CollisionModel:
         self.body = [body_name(pmodel, g) for g in objects]
         self._parent_joint = [int(g.parentJoint) for g in objects]
         self.pairs = np.array([[p.first, p.second] for p in geom.collisionPairs], int).reshape(-1, 2)
+        self._pair_joints = [(self._parent_joint[a], self._parent_joint[b]) for a, b in self.pairs.tolist()]
         self._first, self._second = self.pairs[:, 0].copy(), self.pairs[:, 1].copy()  # step_bound's, contiguous
         self.names = [(self.body[a], self.body[b]) for a, b in self.pairs]
         self._guesses([_bounded(g.geometry) for g in objects])
@@ -204,23 +205,27 @@ class CollisionModel:
         """``d d_k / d v`` (len(rows), model nv) of the pairs ``rows`` at ``qpin``, after :meth:`distances` there.
 
         ``v`` is the model's velocity: a displacement ``dv`` changes ``d_k`` by ``grad_k . dv`` to first order.
+        Each body's row is ``n . (J_p - [l]x J_w)`` (its joint's Jacobian moved to the witness point, lever
+        ``l`` from the joint's origin); A's row is B's less A's.
         """
         pin.computeJointJacobians(self.pmodel, self.data, qpin)
         out = np.zeros((len(rows), self.pmodel.nv))
-        joints: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # a joint's Jacobian and origin, once a call
-        for r, k in enumerate(rows):
-            res = self._results[int(k)]
+        joints: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # a joint's Jacobian halves and origin, once a call
+        for r, k in enumerate(rows.tolist()):
+            res = self._results[k]
             n = np.asarray(res.normal, float)
-            a, b = (int(v) for v in self.pairs[k])
-            for g, p, sign in ((a, res.getNearestPoint1(), -1.0), (b, res.getNearestPoint2(), 1.0)):
-                j = self._parent_joint[g]
+            row = 0.0  # as 0 - a + b: the first body's term enters negated
+            for j, p, first in ((self._pair_joints[k][0], res.getNearestPoint1(), True),
+                                (self._pair_joints[k][1], res.getNearestPoint2(), False)):
                 if j == 0:
                     continue
                 if j not in joints:
-                    joints[j] = (pin.getJointJacobian(self.pmodel, self.data, j, _LWA), self.data.oMi[j].translation)
-                J, origin = joints[j]
-                lever = np.asarray(p, float) - origin
-                out[r] += sign * n @ (J[:3] - pin.skew(lever) @ J[3:])
+                    J = pin.getJointJacobian(self.pmodel, self.data, j, _LWA)
+                    joints[j] = (J[:3], J[3:], self.data.oMi[j].translation)
+                Jv, Jw, origin = joints[j]
+                term = n @ (Jv - pin.skew(np.asarray(p, float) - origin) @ Jw)
+                row = row - term if first else row + term
+            out[r] = row
         return out
 
     def worst_step_bound(self, q0: np.ndarray, q1: np.ndarray) -> float:
