@@ -120,3 +120,28 @@ def test_globals_pmke_starts_keep_no_limit_margin_and_their_own_brakes(monkeypat
     assert len(margins) == 2 and margins == [0.0, 0.0]  # the default window and the finer one
     assert brakes == [0.0, 0.25]  # the default window's steering as before, the finer one's braked
     assert config.settings("pmke").interval_check and checks == [False, False]
+
+
+@pytest.mark.parametrize("grid", ["full", "coarse"])
+def test_a_polish_the_time_limit_cut_says_time_limit_whatever_its_message(monkeypatch, grid):
+    """A polish stopped by the deadline while a limit still breaks ends as "limits violated (time limit)". On the
+    full grid the planner then returns a valid start's motion, which may be far worse (on the free-floating
+    sim 4 under a loaded machine, 0.0288 against 0.0242 J s); a start's coarse polish cut short leaves its optimum
+    unreached. Either way the status must say the time limit cut the search, not ``ok``."""
+    from pmke.planners.wholepath import planner as global_planner
+    from pmke.planners.wholepath.trajopt import PolishResult
+
+    path = ROOT / "configs" / "paper" / "sim1.yaml"
+    config = pmke.config_from_dict(small_raw(path, dt=0.05), base=path.parent, source=path)
+    full = config.path.steps(config.settings("global").dt) + 1
+    polish = global_planner.PathProblem.polish
+
+    def cut(self, Q, *args, **kwargs):  # the chosen grid's polishes, as the deadline leaves them
+        res = polish(self, Q, *args, **kwargs)
+        if (len(Q) == full) != (grid == "full"):
+            return res
+        return PolishResult(res.Q, res.energy, res.iterations, False, "limits violated (time limit)")
+
+    monkeypatch.setattr(global_planner.PathProblem, "polish", cut)
+    r = pmke.plan(config, "global")
+    assert r.status == "time_limit" and "time limit" in r.status_reason

@@ -224,6 +224,8 @@ class _Run:
         res = P.polish(Q, self.cfg.polish_iterations, until, lambda s: self.say(f"start {name}: {s}"), tol=1e-8,
                        abandon=self._not_worth_finishing)
         polished[name] = res.energy
+        if res.timed_out:  # the start's optimum is not reached: the run's status says so
+            self.notes.append(f"time limit reached during start {name}'s polish")
         self.say(f"start {name}: {initial[name]:.4e} -> {res.energy:.4e} {self.cost.unit} ({res.message})", force=True)
         if "joins start" not in res.message:  # a duplicate of a known optimum is no new candidate
             self.best.append(((P.violation(res.Q) > 1e-9, res.energy), name, res.Q))
@@ -289,7 +291,7 @@ class _Run:
             if not bad:
                 res = self._sharpened(res, fine)
             Q, extra = res.Q, {"full_grid_iterations": res.iterations, "message": res.message}
-            timed_out = any("time limit" in n for n in self.notes) or res.message == "time limit"
+            timed_out = any("time limit" in n for n in self.notes) or res.timed_out
             start = self._best_valid_start(fine) if bad else None
             if start is not None:  # every polish broke a limit or touched something: a valid start beats them
                 name, Q = start
@@ -327,7 +329,7 @@ class _Run:
         it is better so far, and the run's status says the limit was reached; none starts unless a projection's
         time is left."""
         cost, best = self.cost, res
-        if not cost.smoothed(self.robot) or res.message == "time limit":
+        if not cost.smoothed(self.robot) or res.timed_out:
             return res
         exact, iterations = fine.exact_energy(res.Q), res.iterations
         for _ in range(SHARPENINGS):
@@ -344,7 +346,7 @@ class _Run:
                      force=True)
             if fine.violation(out.Q) <= 1e-9 and e < exact:
                 best, exact = out, e
-            if out.message == "time limit":
+            if out.timed_out:
                 self.notes.append("time limit reached during a sharper polish")
                 break
             if best is not out:  # no lower: a narrower smoothing will not help either

@@ -54,6 +54,11 @@ class PolishResult:
     converged: bool
     message: str
 
+    @property
+    def timed_out(self) -> bool:
+        """Whether the deadline stopped it, whatever else the message says ("limits violated (time limit)")."""
+        return "time limit" in self.message
+
 
 class PathProblem:
     """The whole-path problem on one time grid.
