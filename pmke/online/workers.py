@@ -38,7 +38,7 @@ from pmke.planners.predictive.planner import Predictor
 
 FAILED, TAKEN = "failed", "taken"  # results: a window whose worker raised (late); one installed already
 # a window's additions to the predictor's counts
-COUNTS = ("failed", "short", "clearance_dropped", "restarted", "rejected", "coasted")
+COUNTS = ("failed", "short", "clearance_dropped", "restarted", "regularized", "rejected", "coasted")
 TAIL = 2  # the last velocities a replay reads (the step's and the window's start acceleration)
 BACKLOG = 2  # jobs handed over and not answered yet, at most: a pipe's buffer holds them, so a send never blocks
 _PARENT_ENDS: set = set()  # the tick's ends of the live workers' pipes: a forked worker closes its copies

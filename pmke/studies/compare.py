@@ -23,7 +23,8 @@ Artifacts = Callable[[Path, dict, dict[str, dict[str, Result]]], list[str] | Non
 
 REFERENCE = "pmke"
 # PMKE's window counts a row carries (docs/planners.md)
-WINDOW_COUNTS = ("updates", "failed_updates", "restarted_updates", "rejected_updates", "coasted_updates")
+WINDOW_COUNTS = ("updates", "failed_updates", "restarted_updates", "regularized_updates", "rejected_updates",
+                 "coasted_updates")
 
 
 def default_configs() -> list[Path]:

@@ -42,7 +42,7 @@ from pmke.planners.base import Planner, run_tracking
 from pmke.planners.motion import Motion
 from pmke.planners.predictive.lookahead import misses, played_error
 from pmke.planners.predictive.spline import fit_prediction_spline
-from pmke.planners.predictive.window import WindowProblem
+from pmke.planners.predictive.window import SPEED_WEIGHT, WindowProblem
 from pmke.planners.predictive.windowsolve import solve_window
 from pmke.planners.settings import PaperPMKESettings, PMKESettings
 from pmke.planners.tracker import Tracker
@@ -105,7 +105,7 @@ class Predictor:
         self.spline = None
         self.pred, self.pred_from = np.zeros((0, robot.nv)), 0
         self.times_ms: list[float] = []
-        self.failed = self.clearance_dropped = self.restarted = self.rejected = self.coasted = 0
+        self.failed = self.clearance_dropped = self.restarted = self.regularized = self.rejected = self.coasted = 0
         self.messages: list[str] = []
         self.player: tuple[Tracker, int] | None = None  # the IK step and the run's steps, for interval_check
         self.coast_to = -1  # no steering before this step (interval_check)
@@ -150,22 +150,7 @@ class Predictor:
         targets = self.path.sample(times[1:])[0]
         problem = WindowProblem(robot, q, targets, np.diff(times), cfg.cost, v0, a0, cfg.torque_window,
                                 cfg.limit_margin)
-        z0 = self._warm_start(robot, q, times[1:], targets)
-        res = self._solve(problem, z0)
-        if not res.success and problem.clearance is not None:
-            # the clearance term is the window's preference; where it leaves the window unsolvable, the window
-            # is solved without it and the IK step's dampers alone keep the motion clear
-            problem.clearance = None
-            res = self._solve(problem, z0)
-            self.clearance_dropped += 1
-        accepted = self._accepted(problem, res)
-        if not accepted and self.spline is not None:
-            # the previous prediction led the optimiser where it could not go on (under a cost of the torques,
-            # a joint held on its limit): the start a first window has, the path followed from here, has a go
-            again = self._solve(problem, self._warm_start(robot, q, times[1:], targets, from_prediction=False))
-            if self._accepted(problem, again):
-                res, accepted = again, True
-                self.restarted += 1
+        res, accepted = self._solved(problem, robot, q, times[1:], targets)
         if accepted:
             knots = problem.configurations(res.x)
             spline = fit_prediction_spline(times, knots, v0, a0)
@@ -177,6 +162,36 @@ class Predictor:
             self.failed += 1
             self.messages.append(f"t0 = {t0:.2f} s: {res.message}")
         self.times_ms.append((time.perf_counter() - start) * 1e3)
+
+    def _solved(self, problem: WindowProblem, robot: ArmModel, q: np.ndarray, times: np.ndarray,
+                targets: np.ndarray):  # noqa: ANN206 - (scipy's result, whether it is a prediction)
+        """The window solved from the warm start, and where that is no prediction, solved again: without the
+        clearance term, from the path followed from here, with a small speed term (a cost of the torques)."""
+        z0 = self._warm_start(robot, q, times, targets)
+        res = self._solve(problem, z0)
+        if not res.success and problem.clearance is not None:
+            # the clearance term is the window's preference; where it leaves the window unsolvable, the window
+            # is solved without it and the IK step's dampers alone keep the motion clear
+            problem.clearance = None
+            res = self._solve(problem, z0)
+            self.clearance_dropped += 1
+        accepted = self._accepted(problem, res)
+        if not accepted and self.spline is not None:
+            # the previous prediction led the optimiser where it could not go on (under a cost of the torques,
+            # a joint held on its limit): the start a first window has, the path followed from here, has a go
+            again = self._solve(problem, self._warm_start(robot, q, times, targets, from_prediction=False))
+            if self._accepted(problem, again):
+                res, accepted = again, True
+                self.restarted += 1
+        if not accepted and problem.cost.of_torques:
+            # a cost of the torques can leave a direction flat (a light last link, its centre of mass on its axis,
+            # turns for free) where the solvers stall: a small speed term curves it, all but at the torque optimum
+            problem.speed_weight = SPEED_WEIGHT
+            again = self._solve(problem, z0)
+            if self._accepted(problem, again):
+                res, accepted = again, True
+                self.regularized += 1
+        return res, accepted
 
     def _played(self, spline, t0: float, q: np.ndarray, qd_hist: np.ndarray, robot: ArmModel):  # noqa: ANN001, ANN201
         """The spline to install at t0 (``interval_check``): the new one where its update interval, played out,
@@ -275,6 +290,7 @@ class Predictor:
             "updates": len(self.times_ms),
             "failed_updates": self.failed,
             **({"restarted_updates": self.restarted} if self.restarted else {}),
+            **({"regularized_updates": self.regularized} if self.regularized else {}),
             **({"rejected_updates": self.rejected} if self.rejected else {}),
             **({"coasted_updates": self.coasted} if self.coasted else {}),
             **({"clearance_dropped": self.clearance_dropped} if self.clearance_dropped else {}),

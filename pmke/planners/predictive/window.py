@@ -42,6 +42,9 @@ from pmke.planners.predictive.splinecost import spline_terms
 
 MIDPOINT = 0.5
 CLEARANCE_WEIGHT = 1e3  # the clearance penalty per m^2, in the optimiser's scaled units
+# the speed term of a window solved again after it failed (:attr:`WindowProblem.speed_weight`), in the scaled
+# units where the cost's own curvature is of order one
+SPEED_WEIGHT = 1e-3
 
 
 class WindowProblem:
@@ -79,6 +82,10 @@ class WindowProblem:
         # Scale so the optimiser sees numbers of order |dq|^2 whatever the arm's inertia.
         self.scale = self.dT / max(self.n * self.cost.curvature(robot, self.q0), 1e-12)
         self._ckey: bytes | None = None
+        # mu of a speed term mu/2 sum_k |q_k - q_{k-1}|^2 / dT_k added to the scaled cost (0: none): it curves
+        # the directions a cost of the torques leaves flat (a last link of little inertia, its centre of mass
+        # on its axis, turns for free), where the solvers otherwise stall
+        self.speed_weight = 0.0
         cm = avoided(robot)
         self.clearance = ClearancePenalty(robot, cm) if cm is not None else None
         if self.clearance is not None:  # a millimetre short weighs like a hundredth of a rad^2 step
@@ -97,11 +104,29 @@ class WindowProblem:
         """Scaled window cost (with the clearance penalty) and its gradient with respect to z."""
         Q = self.configurations(z)
         total, grad = self._cost(Q)
+        if self.speed_weight:
+            value, g = self.speed_terms(Q)
+            total, grad = total + value * self.scale, grad + g[1:].ravel() * self.scale
         if self.clearance is not None:
             g = np.zeros_like(Q)
             value = self.clearance_terms(Q, g, np.zeros((len(Q), self.n, self.n)))
             total, grad = total + value * self.scale, grad + g[1:].ravel() * self.scale
         return total, grad
+
+    def speed_terms(self, Q: np.ndarray) -> tuple[float, np.ndarray]:
+        """The speed term (cost unit, as the other terms before scaling) and its gradient over the samples
+        (h+1, n); its Hessian is ``w / dT_k`` times the identity on each span's two samples, less that between
+        them, ``w`` = :attr:`speed_weight` / scale (:meth:`speed_hessian_weights`)."""
+        w = self.speed_weight / self.scale
+        d = np.diff(Q, axis=0) / self.spans[:, None]
+        g = np.zeros_like(Q)
+        g[1:] += w * d
+        g[:-1] -= w * d
+        return 0.5 * w * float(np.sum(d**2 * self.spans[:, None])), g
+
+    def speed_hessian_weights(self) -> np.ndarray:
+        """``w / dT_k`` of :meth:`speed_terms`'s Hessian, one per span."""
+        return self.speed_weight / self.scale / self.spans
 
     def clearance_terms(self, Q: np.ndarray, g: np.ndarray, Hd: np.ndarray) -> float:
         """The clearance penalty at the samples and at the spline's mid-spans (cost unit), its gradient and

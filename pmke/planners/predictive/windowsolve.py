@@ -58,6 +58,8 @@ class _Point:
         # dq_{k+2} dq_k (costs of the torques), or a dense Hfull (h n, h n) of the unknowns in their place
         self.Hfull: np.ndarray | None = None
         self._cost_terms(p, Q)
+        if p.speed_weight:
+            self._speed_terms(p, Q)
         if p.clearance is not None:  # the clearance penalty (window.py), its Gauss-Newton blocks
             Hc = np.zeros((h + 1, n, n))
             self.E += p.clearance_terms(Q, self.g, Hc)
@@ -76,6 +78,25 @@ class _Point:
             return
         t = p.cost.path_terms(p.robot, Q, p.spans, MIDPOINT, batched=False, **p.ends)  # costs of the torques: G-N
         self.E, self.g, self.Hd, self.Hl, self.H2 = t.value, t.g, t.Hd, t.B, t.B2
+
+    def _speed_terms(self, p: WindowProblem, Q: np.ndarray) -> None:
+        """Add the window's speed term (:meth:`WindowProblem.speed_terms`) and its Hessian."""
+        value, g = p.speed_terms(Q)
+        self.E, self.g = self.E + value, self.g + g
+        n, eye = p.n, np.eye(p.n)
+        for k, c in enumerate(p.speed_hessian_weights()):  # span k joins samples k and k+1
+            if self.Hfull is None:
+                self.Hd[k] = self.Hd[k] + c * eye
+                self.Hd[k + 1] = self.Hd[k + 1] + c * eye
+                self.Hl[k] = self.Hl[k] - c * eye
+                continue
+            b = slice(k * n, (k + 1) * n)  # sample k+1 among the unknowns
+            self.Hfull[b, b] += c * eye
+            if k:
+                a = slice((k - 1) * n, k * n)
+                self.Hfull[a, a] += c * eye
+                self.Hfull[a, b] -= c * eye
+                self.Hfull[b, a] -= c * eye
 
     def violation(self) -> float:
         return float(np.max(np.abs(self.e)))
