@@ -185,7 +185,8 @@ class Predictor:
                 self.restarted += 1
         if not accepted and problem.cost.of_torques:
             # a cost of the torques can leave a direction flat (a light last link, its centre of mass on its axis,
-            # turns for free) where the solvers stall: a small speed term curves it, all but at the torque optimum
+            # turns for free) where the solvers stall: a small speed term curves it, a bias (docs/pmke.md) taken
+            # only where the window has no answer without it
             problem.speed_weight = SPEED_WEIGHT
             again = self._solve(problem, z0)
             if self._accepted(problem, again):
