@@ -145,3 +145,26 @@ def test_a_polish_the_time_limit_cut_says_time_limit_whatever_its_message(monkey
     monkeypatch.setattr(global_planner.PathProblem, "polish", cut)
     r = pmke.plan(config, "global")
     assert r.status == "time_limit" and "time limit" in r.status_reason
+
+
+def test_a_self_motion_sweep_the_time_limit_cut_says_time_limit(monkeypatch):
+    """The DP sweep is the only start that finds sim 4's turn; cut by its share of the time limit it returns
+    nothing, and the run, its other starts polished as usual, must not say ``ok``."""
+    from pmke.planners import clock
+    from pmke.planners.wholepath import planner as global_planner
+
+    path = ROOT / "configs" / "paper" / "sim1.yaml"
+    config = pmke.config_from_dict(small_raw(path, dt=0.05), base=path.parent, source=path)
+    limit = config.settings("global").time_limit
+    now = [0.0]
+    monkeypatch.setattr(clock, "now", lambda: now[0])
+    sweep = global_planner.dp_sweep
+
+    def late(*args, **kwargs):  # the clock passes the sweep's budget (half the limit) as it starts
+        now[0] = 0.55 * limit
+        return sweep(*args, **kwargs)
+
+    monkeypatch.setattr(global_planner, "dp_sweep", late)
+    r = pmke.plan(config, "global")
+    assert now[0] == 0.55 * limit  # the sweep ran, and the clock stood still after
+    assert r.status == "time_limit" and "time limit" in r.status_reason

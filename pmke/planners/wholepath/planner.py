@@ -191,10 +191,12 @@ class _Run:
             Qb = CubicSpline(self.t[self.idx], self.best[0][2], axis=0)(tk)
             bound = 1.5 * knot_energy(robot, self.cost, Qb, tk)
         lo, hi = self.box()
+        budget = self.t0 + 0.5 * cfg.time_limit
         out = dp_sweep(robot, self.cost, tk, self.path.sample(tk)[0], self.q_init, lo, hi, cfg.dp_step, bound,
-                       self.t0 + 0.5 * cfg.time_limit, lambda msg: self.say(f"dp: {msg}"))
-        if out is None:
-            self.notes.append("dp sweep: time budget reached or no path below the bound")
+                       budget, lambda msg: self.say(f"dp: {msg}"))
+        if out is None:  # a sweep cut short may have missed the optimum's branch (sim 4's turn): the status says so
+            self.notes.append("time limit reached during the dp sweep" if clock.now() > budget
+                              else "dp sweep: no path below the bound")
             return None
         knots, energy = out
         self.swept = True
