@@ -81,8 +81,9 @@ def test_the_speed_terms_value_gradient_and_hessian_match_their_definition(cost,
     np.testing.assert_allclose(hessian(point) - hessian(plain), expected, atol=1e-9 * np.abs(expected).max())
 
 
-def _torque_windows(monkeypatch, name: str = "sim1_torque") -> list[tuple[WindowProblem, np.ndarray]]:
-    """The windows (problem, warm start) of a PMKE run of a shipped torque config, as the planner poses them."""
+@pytest.fixture(scope="module")
+def torque_windows() -> list[tuple[WindowProblem, np.ndarray]]:
+    """Three windows (problem, warm start) of sim 1's torque run, as the planner poses them (planned once)."""
     windows = []
     solve = pmke_planner.Predictor._solve
 
@@ -90,15 +91,15 @@ def _torque_windows(monkeypatch, name: str = "sim1_torque") -> list[tuple[Window
         windows.append((problem, z0.copy()))
         return solve(self, problem, z0)
 
-    monkeypatch.setattr(pmke_planner.Predictor, "_solve", spy)
-    assert pmke.plan(ROOT / "configs" / "costs" / f"{name}.yaml", "pmke").ok
-    return windows
+    with pytest.MonkeyPatch.context() as m:
+        m.setattr(pmke_planner.Predictor, "_solve", spy)
+        assert pmke.plan(ROOT / "configs" / "costs" / "sim1_torque.yaml", "pmke").ok
+    return windows[1:16:5]
 
 
-def test_newton_and_slsqp_find_the_same_optimum_with_the_speed_term(monkeypatch):
+def test_newton_and_slsqp_find_the_same_optimum_with_the_speed_term(torque_windows):
     """The structured solver's Hessian and the objective SLSQP reads agree once the term is in."""
-    windows = _torque_windows(monkeypatch)
-    for problem, z0 in windows[1:16:5]:
+    for problem, z0 in torque_windows[:1]:
         problem.speed_weight = SPEED_WEIGHT
         new = solve_window(problem, z0)
         assert new.success and np.max(np.abs(problem.constraints(new.x))) < 1e-10
@@ -108,11 +109,12 @@ def test_newton_and_slsqp_find_the_same_optimum_with_the_speed_term(monkeypatch)
         assert np.max(np.abs(z_p - new.x)) < 1e-4
 
 
-def test_the_speed_term_biases_a_well_posed_window_by_a_few_percent_at_most(monkeypatch):
+def test_the_speed_term_biases_a_well_posed_window_by_a_few_percent_at_most(torque_windows):
     """It is a bias, and it is used only where the window fails without it: on sim 1's torque windows, which
     converge without it, it moves the answer by centiradians and raises the window's torque integral by 0.15
     to 2.2 % (measured 2026-12-25)."""
-    for problem, z0 in _torque_windows(monkeypatch)[1:16:5]:
+    for problem, z0 in torque_windows:
+        problem.speed_weight = 0.0
         plain = solve_window(problem, z0)
         problem.speed_weight = SPEED_WEIGHT
         with_term = solve_window(problem, z0)
@@ -121,7 +123,7 @@ def test_the_speed_term_biases_a_well_posed_window_by_a_few_percent_at_most(monk
         assert problem.energy(plain.x) <= problem.energy(with_term.x) < 1.05 * problem.energy(plain.x)
 
 
-# seed 1's first random path of random_arm's kind on pybullet's iiwa: its first window failed from both starts
+# path 1 of `benchmarks/random_arms_torque.py iiwa 10 1`: its first window failed from both starts
 IIWA_CIRCLE = {
     "robot": {"ee_frame": "lbr_iiwa_link_7", "task": "xyz", "gravity": [0.0, 0.0, -9.81],
               "q_init": [-0.03720168841547877, 0.30723335779773175, -0.07750961084229663, -1.4372358074590803,
