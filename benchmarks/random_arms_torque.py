@@ -22,6 +22,9 @@ import numpy as np
 
 import pmke
 
+sys.path.insert(0, str(Path(__file__).parent))
+from random_panda import random_path  # noqa: E402  (a sibling script, not a package)
+
 POSES = {"ur5": [0.0, -1.3, 1.6, -1.87, -1.57, 0.0],
          "kinova": [1.5707, 2.618, 4.712485, 3.1415, 2.618, 0.0],
          "xarm7": [0.0, 0.3, 0.0, 1.2, 0.0, 0.9, 0.0],
@@ -43,17 +46,8 @@ def random_configs(arm: str, rng: np.random.Generator, n: int):
     pose, robot, done = np.array(POSES[arm]), _robot(arm), 0
     while done < n:
         q0 = pose + rng.uniform(-0.4, 0.4, len(pose))
-        u = rng.normal(size=3)
-        u /= np.linalg.norm(u)
-        size = rng.uniform(0.05, 0.3)
-        if rng.random() < 0.5:
-            path = {"type": "line", "direction": u.tolist(), "length": float(size)}
-        else:
-            normal = np.cross(u, rng.normal(size=3))
-            path = {"type": "circle", "radius": float(size / 3), "center_direction": u.tolist(),
-                    "normal": (normal / np.linalg.norm(normal)).tolist()}
         raw = {"robot": {**robot, "task": "xyz", "q_init": q0.tolist(), "gravity": [0, 0, -9.81]},
-               "path": {**path, "duration": 10.0}}
+               "path": {**random_path(rng), "duration": 10.0}}
         try:
             configs = {p: pmke.config_from_dict({**raw, "planner": {"name": p, **(
                 {p: {"cost": "torque"}} if p == "pmke" else {})}}) for p in PLANNERS}

@@ -24,18 +24,22 @@ DEFAULT_POSE = np.array([0.0, -0.785398, 0.0, -2.35619, 0.0, 1.5707, 0.785398])
 PLANNERS = {"lsv": {}, "wpinv": {}, "pmke": {}, "paper": {"method": "paper"}}
 
 
-def random_config(rng: np.random.Generator) -> dict | None:
-    """A random line or circle from a random pose near the SRDF default; None if unreachable."""
-    q0 = DEFAULT_POSE + rng.uniform(-0.4, 0.4, 7)
+def random_path(rng: np.random.Generator) -> dict:
+    """A random line (5-30 cm) or circle (a third of that in radius) in a random direction, without its duration."""
     u = rng.normal(size=3)
     u /= np.linalg.norm(u)
     size = rng.uniform(0.05, 0.3)
     if rng.random() < 0.5:
-        path = {"type": "line", "direction": u.tolist(), "length": float(size)}
-    else:
-        n = np.cross(u, rng.normal(size=3))
-        path = {"type": "circle", "radius": float(size / 3), "center_direction": u.tolist(),
-                "normal": (n / np.linalg.norm(n)).tolist()}
+        return {"type": "line", "direction": u.tolist(), "length": float(size)}
+    n = np.cross(u, rng.normal(size=3))
+    return {"type": "circle", "radius": float(size / 3), "center_direction": u.tolist(),
+            "normal": (n / np.linalg.norm(n)).tolist()}
+
+
+def random_config(rng: np.random.Generator) -> dict | None:
+    """A random line or circle from a random pose near the SRDF default; None if unreachable."""
+    q0 = DEFAULT_POSE + rng.uniform(-0.4, 0.4, 7)
+    path = random_path(rng)
     raw = {"robot": {"name": "panda", "task": "xyz", "q_init": q0.tolist()},
            "path": {**path, "duration": 10.0}, "planner": {"name": "pmke"}}
     try:
