@@ -141,6 +141,7 @@ def test_page_renders_offline_the_same_scene_apart_from_the_arms(shots):
     assert np.mean(np.abs(shown - hidden).max(axis=2) > 0.15) < 0.2
 
 
+@pytest.mark.slow  # 12 s of the default suite's 4 minute budget; CI runs it with the slow set
 def test_the_animation_plays_in_the_page(shots, tmp_path):
     replay, start, _ = shots
     page = build_replay(replay.runs).write_html(tmp_path / "playing.html")  # plays from t = 0 when it opens

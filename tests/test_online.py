@@ -62,7 +62,7 @@ def test_the_stream_is_batch_planning_when_no_window_is_late(config, planner):
     assert motion.diagnostics["late_windows"] == 0
 
 
-@pytest.mark.parametrize("background", ["process", "thread"])
+@pytest.mark.parametrize("background", [pytest.param("process", marks=pytest.mark.slow), "thread"])
 def test_a_late_window_keeps_the_previous_spline_and_is_counted(monkeypatch, background):
     """The worker held until the run's end: every window after the first is late (deadline passed), the
     ticks go on with the spline they have, and the motion is valid and never a NaN."""
